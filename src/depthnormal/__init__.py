@@ -1,0 +1,35 @@
+"""depthnormal: differentiable depth-normal geometry (Yang et al., AAAI 2018).
+
+The layers live in :mod:`depthnormal.geometry` and are re-exported here.
+"""
+
+from depthnormal.geometry import (
+    DEFAULT_ALPHA,
+    DepthToNormal,
+    NormalToDepth,
+    PlaneFitNormal,
+    back_project,
+    depth_to_normal,
+    normal_to_depth,
+    pixel_rays,
+    plane_fit_normal,
+    project,
+    scale_intrinsics,
+)
+
+__version__ = "0.1.0.dev0"
+
+__all__ = [
+    "DEFAULT_ALPHA",
+    "DepthToNormal",
+    "NormalToDepth",
+    "PlaneFitNormal",
+    "__version__",
+    "back_project",
+    "depth_to_normal",
+    "normal_to_depth",
+    "pixel_rays",
+    "plane_fit_normal",
+    "project",
+    "scale_intrinsics",
+]

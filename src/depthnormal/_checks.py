@@ -1,0 +1,169 @@
+"""Input checks shared by every public op.
+
+Each check names the argument, what was expected and what was given, in the
+style of ``kornia.core.check``. Shape, dtype and device checks always run.
+Checks that read tensor *values* (positivity, finiteness, singular intrinsics)
+run in eager mode only: under ``torch.compile`` they would force a graph break
+(and a device synchronisation), so they are skipped there and the caller is
+trusted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+__all__: list[str] = []
+
+
+def values_checked() -> bool:
+    """Whether value checks run: in eager mode yes, while compiling no."""
+    return not torch.compiler.is_compiling()
+
+
+def _fmt_shape(shape: Sequence[int]) -> str:
+    return "(" + ", ".join(str(s) for s in shape) + ")"
+
+
+def check_tensor(x: object, name: str) -> Tensor:
+    """Raise ``TypeError`` unless ``x`` is a tensor."""
+    if not isinstance(x, Tensor):
+        raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}")
+    return x
+
+
+def check_floating(x: Tensor, name: str) -> None:
+    """Raise ``TypeError`` unless ``x`` has a floating dtype."""
+    if not x.dtype.is_floating_point:
+        raise TypeError(f"{name} must have a floating dtype, got {x.dtype}")
+
+
+def check_map(x: object, name: str, channels: int | None = None) -> Tensor:
+    """Check a floating ``(B, C, H, W)`` map, with ``C == channels`` when given."""
+    x = check_tensor(x, name)
+    if x.dim() != 4:
+        expected = "(B, C, H, W)" if channels is None else f"(B, {channels}, H, W)"
+        raise ValueError(f"{name} must have shape {expected}, got {_fmt_shape(x.shape)}")
+    if channels is not None and x.shape[1] != channels:
+        raise ValueError(f"{name} must have shape (B, {channels}, H, W), got {_fmt_shape(x.shape)}")
+    check_floating(x, name)
+    return x
+
+
+def check_same_device(x: Tensor, name: str, reference: Tensor, reference_name: str) -> None:
+    """Raise ``ValueError`` if two tensors live on different devices."""
+    if x.device != reference.device:
+        raise ValueError(
+            f"{name} must be on the same device as {reference_name} "
+            f"({reference.device}), got {x.device}"
+        )
+
+
+def check_like(
+    x: Tensor, name: str, reference: Tensor, reference_name: str, *, channels: int | None = None
+) -> None:
+    """Check that a map matches ``reference`` in batch size, height, width and device."""
+    check_map(x, name, channels)
+    check_same_device(x, name, reference, reference_name)
+    if x.shape[0] != reference.shape[0] or x.shape[-2:] != reference.shape[-2:]:
+        c = "C" if channels is None else str(channels)
+        b, _, h, w = reference.shape
+        raise ValueError(
+            f"{name} must have shape ({b}, {c}, {h}, {w}) to match {reference_name}, "
+            f"got {_fmt_shape(x.shape)}"
+        )
+
+
+def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Tensor:
+    """Check a ``(B, 1, H, W)`` depth map that must be finite and positive everywhere."""
+    depth = check_map(depth, name, channels=1)
+    h, w = depth.shape[-2:]
+    if h < min_size or w < min_size:
+        raise ValueError(f"{name} must be at least {min_size}x{min_size} pixels, got {h}x{w}")
+    if depth.shape[0] == 0:
+        raise ValueError(f"{name} must have a non-empty batch, got {_fmt_shape(depth.shape)}")
+    if values_checked():
+        if not bool(torch.isfinite(depth).all()):
+            raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
+        if not bool((depth > 0).all()):
+            raise ValueError(
+                f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}"
+            )
+    return depth
+
+
+def check_intrinsics(
+    intrinsics: object,
+    batch_size: int,
+    reference: Tensor,
+    name: str = "intrinsics",
+    reference_name: str = "depth",
+) -> Tensor:
+    """Check pinhole intrinsics and return them as ``(B or 1, 3, 3)``.
+
+    Accepts ``(3, 3)`` or ``(B', 3, 3)`` with ``B'`` equal to ``batch_size`` or 1.
+    Focal lengths must be positive and finite, the skew zero and the last row
+    ``[0, 0, 1]``.
+    """
+    intrinsics = check_tensor(intrinsics, name)
+    check_floating(intrinsics, name)
+    check_same_device(intrinsics, name, reference, reference_name)
+    if intrinsics.dim() == 2:
+        intrinsics = intrinsics.unsqueeze(0)
+    if intrinsics.dim() != 3 or intrinsics.shape[-2:] != (3, 3):
+        raise ValueError(
+            f"{name} must have shape (3, 3) or (B, 3, 3), got {_fmt_shape(intrinsics.shape)}"
+        )
+    if intrinsics.shape[0] not in (1, batch_size):
+        raise ValueError(
+            f"{name} must have batch size 1 or {batch_size} to match {reference_name}, "
+            f"got {_fmt_shape(intrinsics.shape)}"
+        )
+    if values_checked():
+        if not bool(torch.isfinite(intrinsics).all()):
+            raise ValueError(f"{name} must be finite, got NaN or inf entries")
+        fx, fy = intrinsics[:, 0, 0], intrinsics[:, 1, 1]
+        if not bool(((fx > 0) & (fy > 0)).all()):
+            raise ValueError(
+                f"{name} is singular or mis-oriented: focal lengths fx, fy must be positive, "
+                f"got fx={fx.tolist()}, fy={fy.tolist()}"
+            )
+        if not bool((intrinsics[:, 0, 1] == 0).all()):
+            raise ValueError(
+                f"{name} must have zero skew K[0, 1], got {intrinsics[:, 0, 1].tolist()}"
+            )
+        last_row = intrinsics.new_tensor([0.0, 0.0, 1.0])
+        if not bool((intrinsics[:, 2, :] == last_row).all()) or not bool(
+            (intrinsics[:, 1, 0] == 0).all()
+        ):
+            raise ValueError(
+                f"{name} must be a pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]"
+            )
+    return intrinsics
+
+
+def check_alpha(alpha: float, name: str = "alpha") -> float:
+    """Check an edge-weight sharpness: a finite number >= 0."""
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)):
+        raise TypeError(f"{name} must be a number, got {type(alpha).__name__}")
+    alpha = float(alpha)
+    if not (alpha >= 0.0 and alpha < float("inf")):
+        raise ValueError(f"{name} must be finite and >= 0, got {alpha}")
+    return alpha
+
+
+def check_positive_int(value: int, name: str) -> int:
+    """Check a positive integer option."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+    return value
+
+
+def check_choice(value: object, name: str, choices: Sequence[object]) -> None:
+    """Check that an option is one of ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")

@@ -1,0 +1,262 @@
+r"""The normal-to-depth layer (Yang et al., AAAI 2018, Eq. 6).
+
+Each neighbour :math:`i` of pixel :math:`j` carries a local plane: through its
+point :math:`\phi(i) = D_o(i)\, r(i)` with normal :math:`N(i)`. The ray
+:math:`r(j) = K^{-1}[u_j, v_j, 1]^T` meets that plane at depth
+
+.. math::
+
+    D_e(j \mid i) = D_o(i)\, \frac{N(i) \cdot r(i)}{N(i) \cdot r(j)},
+
+which is exact when the surface is that plane. The layer averages the candidates
+with edge weights :math:`w_{ij} = \exp(-\alpha\,\mathrm{mean}_c |I(i) - I(j)|)`,
+
+.. math::
+
+    D_n(j) = \frac{\sum_{i \in \mathcal{N}(j)} v_{ij}\, w_{ij}\, D_e(j \mid i)}
+                  {\sum_{i \in \mathcal{N}(j)} v_{ij}\, w_{ij}},
+
+over the 8 (or 4) neighbours :math:`\mathcal{N}(j)` at distance ``dilation``.
+
+**Validity** :math:`v_{ij}` (no sentinel fills, no NaN). A candidate counts only if
+the neighbour lies inside the image, the ray meets the plane well away from
+parallel (:math:`|N(i) \cdot r(j)| > \epsilon`), and the depth ratio
+:math:`D_e(j \mid i) / D_o(i)` lies in ``[1 / max_ratio, max_ratio]`` -- which also
+requires the plane to be met in front of the camera. The weights renormalise over
+the valid candidates; a pixel with none keeps its input depth :math:`D_o(j)`.
+The ratio is invariant to the sign of :math:`N`, so normals of either orientation
+describe the same plane; camera-facing normals (the library convention) are the
+case of the paper's rule :math:`N(i) \cdot r(j) < -\epsilon`.
+
+Gradients reach :math:`D_o` both directly and, when ``normals`` was computed from
+it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
+``detach_normals=True`` cuts the second path.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from depthnormal._checks import (
+    check_alpha,
+    check_choice,
+    check_depth,
+    check_intrinsics,
+    check_like,
+    check_positive_int,
+    values_checked,
+)
+from depthnormal._dtype import working_dtype
+from depthnormal.geometry._stencil import (
+    OFFSETS_4,
+    OFFSETS_8,
+    Padded,
+    image_differences,
+    inside,
+    shifted_exp_weights,
+)
+from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
+from depthnormal.geometry.normals import DEFAULT_ALPHA
+
+__all__ = ["NEIGHBOUR_OFFSETS", "NormalToDepth", "normal_to_depth"]
+
+#: ``(du, dv)`` offsets of the candidates, in the channel order of the returned weights.
+NEIGHBOUR_OFFSETS: dict[int, tuple[tuple[int, int], ...]] = {4: OFFSETS_4, 8: OFFSETS_8}
+
+
+def normal_to_depth(
+    depth: Tensor,
+    normals: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    alpha: float = DEFAULT_ALPHA,
+    neighbours: int = 8,
+    dilation: int = 1,
+    max_ratio: float = 2.0,
+    eps: float = 1e-3,
+    detach_normals: bool = False,
+    return_weights: bool = False,
+) -> Tensor | tuple[Tensor, Tensor]:
+    r"""Depth regularised by the neighbours' local planes (paper Eq. 6).
+
+    See the module documentation for the formula and the validity rules.
+
+    Conventions:
+        OpenCV camera frame, z-depth, unit normals facing the camera (either
+        orientation gives the same result). ``image`` is a constant guide: no
+        gradient flows to it. float16/bfloat16 are computed in float32 and returned in
+        the input dtype.
+
+    Args:
+        depth: initial depth :math:`D_o` ``(B, 1, H, W)``, finite and positive.
+        normals: ``(B, 3, H, W)``, finite; need not be exactly unit length.
+        intrinsics: pinhole ``(3, 3)`` or ``(B, 3, 3)``.
+        image: optional guide ``(B, C, H, W)`` in ``[0, 1]`` for the edge weights.
+        alpha: edge-weight sharpness; ``0`` (or no image) gives uniform weights.
+        neighbours: ``8`` or ``4`` candidates per pixel.
+        dilation: neighbour distance in pixels.
+        max_ratio: candidates whose depth ratio to their source lies outside
+            ``[1 / max_ratio, max_ratio]`` are dropped (must be > 1).
+        eps: candidates with :math:`|N(i) \cdot r(j)| \le \epsilon` are dropped.
+        detach_normals: stop the gradient through ``normals``.
+        return_weights: also return the renormalised candidate weights.
+
+    Returns:
+        Depth :math:`D_n` ``(B, 1, H, W)`` in the dtype of ``depth``; with
+        ``return_weights`` also the weights ``(B, K, H, W)`` (``K`` = ``neighbours``,
+        channels in the order of ``NEIGHBOUR_OFFSETS[K]``), which sum to 1 where a
+        candidate was valid and are all zero where the pixel kept its input depth.
+
+    Raises:
+        ValueError: on mis-shaped inputs, non-positive or non-finite depth, non-finite
+            normals, singular intrinsics, mismatched sizes, or bad options.
+        TypeError: on non-tensor or non-floating inputs.
+
+    Example:
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 40.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> depth = torch.full((1, 1, 12, 16), 3.0)
+        >>> normals = torch.tensor([0.0, 0.0, -1.0]).view(1, 3, 1, 1).expand(1, 3, 12, 16)
+        >>> torch.allclose(normal_to_depth(depth, normals, K), depth)
+        True
+    """
+    depth = check_depth(depth)
+    check_like(normals, "normals", depth, "depth", channels=3)
+    check_positive_int(dilation, "dilation")
+    check_choice(neighbours, "neighbours", (4, 8))
+    alpha = check_alpha(alpha)
+    if not (isinstance(max_ratio, (int, float)) and max_ratio > 1.0):
+        raise ValueError(f"max_ratio must be a number > 1, got {max_ratio!r}")
+    if not (isinstance(eps, (int, float)) and eps >= 0.0):
+        raise ValueError(f"eps must be a number >= 0, got {eps!r}")
+    batch, _, height, width = depth.shape
+    k = check_intrinsics(intrinsics, batch, depth)
+    if image is not None:
+        check_like(image, "image", depth, "depth")
+    if values_checked() and not bool(torch.isfinite(normals).all()):
+        raise ValueError("normals must be finite everywhere, got NaN or inf values")
+
+    dtype = working_dtype(depth.dtype)
+    k = k.to(dtype)
+    d = depth.to(dtype)
+    n = (normals.detach() if detach_normals else normals).to(dtype)
+    device = depth.device
+
+    fx, fy, _, _ = intrinsics_parameters(k)
+    u_c, v_c = _centred_coordinates(k, height, width)
+    n_x, n_y, n_z = n[:, 0:1], n[:, 1:2], n[:, 2:3]
+    # With r(j) = r(i) - (du / fx, dv / fy, 0) for j = i - (du, dv), the candidate's
+    # denominator is N(i).r(i) - du * N_x(i) / fx - dv * N_y(i) / fy: three maps read
+    # at the neighbour, no per-candidate ray.
+    slope_x = n_x / fx
+    slope_y = n_y / fy
+    facing = slope_x * u_c + slope_y * v_c + n_z  # N(i) . r(i)
+    maps = Padded(torch.cat([slope_x, slope_y, facing, d], dim=1), dilation)
+
+    offsets = NEIGHBOUR_OFFSETS[neighbours]
+    lo, hi = 1.0 / float(max_ratio), float(max_ratio)
+    candidates: list[Tensor] = []
+    valid: list[Tensor] = []
+    for du, dv in offsets:
+        at = maps.at((du, dv), dilation)
+        sx, sy, c, d_src = at[:, 0:1], at[:, 1:2], at[:, 2:3], at[:, 3:4]
+        denominator = c - (du * dilation) * sx - (dv * dilation) * sy  # N(i) . r(j)
+        usable = denominator.abs() > eps
+        ratio = c / torch.where(usable, denominator, torch.ones_like(denominator))
+        ok = (
+            usable
+            & (ratio >= lo)
+            & (ratio <= hi)
+            & inside(height, width, (du, dv), device, dilation)
+        )
+        candidates.append(d_src * ratio)
+        valid.append(ok)
+
+    if image is not None and alpha > 0:
+        weights = shifted_exp_weights(
+            image_differences(image.to(dtype), offsets, dilation), valid, alpha
+        )
+    else:
+        weights = [m.to(dtype) for m in valid]
+    numerator = weights[0] * candidates[0]
+    total = weights[0]
+    for w, cand in zip(weights[1:], candidates[1:], strict=True):
+        numerator = numerator + w * cand
+        total = total + w
+    has_candidate = total > 0
+    safe_total = torch.where(has_candidate, total, torch.ones_like(total))
+    refined = torch.where(has_candidate, numerator / safe_total, d).to(depth.dtype)
+    if not return_weights:
+        return refined
+    normalised = torch.cat(weights, dim=1) / safe_total
+    return refined, normalised.to(depth.dtype)
+
+
+class NormalToDepth(nn.Module):
+    r"""Module form of :func:`normal_to_depth`; options fixed at construction.
+
+    Args:
+        alpha: edge-weight sharpness.
+        neighbours: ``8`` or ``4``.
+        dilation: neighbour distance in pixels.
+        max_ratio: bound on a candidate's depth ratio to its source.
+        eps: bound on :math:`|N(i) \cdot r(j)|`.
+        detach_normals: stop the gradient through the normals.
+
+    Shape:
+        - depth ``(B, 1, H, W)``, normals ``(B, 3, H, W)``, intrinsics ``(3, 3)`` or
+          ``(B, 3, 3)``, image ``(B, C, H, W)`` or ``None``.
+        - output ``(B, 1, H, W)``.
+
+    Example:
+        >>> layer = NormalToDepth(alpha=10.0)
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 40.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> normals = torch.tensor([0.0, 0.0, -1.0]).view(1, 3, 1, 1).expand(2, 3, 6, 8)
+        >>> layer(torch.ones(2, 1, 6, 8), normals, K).shape
+        torch.Size([2, 1, 6, 8])
+    """
+
+    def __init__(
+        self,
+        alpha: float = DEFAULT_ALPHA,
+        neighbours: int = 8,
+        dilation: int = 1,
+        max_ratio: float = 2.0,
+        eps: float = 1e-3,
+        detach_normals: bool = False,
+    ) -> None:
+        super().__init__()
+        self.alpha = check_alpha(alpha)
+        check_choice(neighbours, "neighbours", (4, 8))
+        self.neighbours = neighbours
+        self.dilation = check_positive_int(dilation, "dilation")
+        self.max_ratio = max_ratio
+        self.eps = eps
+        self.detach_normals = detach_normals
+
+    def forward(
+        self, depth: Tensor, normals: Tensor, intrinsics: Tensor, image: Tensor | None = None
+    ) -> Tensor:
+        """Refined depth ``(B, 1, H, W)``; see :func:`normal_to_depth`."""
+        out = normal_to_depth(
+            depth,
+            normals,
+            intrinsics,
+            image,
+            alpha=self.alpha,
+            neighbours=self.neighbours,
+            dilation=self.dilation,
+            max_ratio=self.max_ratio,
+            eps=self.eps,
+            detach_normals=self.detach_normals,
+        )
+        assert isinstance(out, Tensor)
+        return out
+
+    def extra_repr(self) -> str:
+        """The options, for ``repr``."""
+        return (
+            f"alpha={self.alpha}, neighbours={self.neighbours}, dilation={self.dilation}, "
+            f"max_ratio={self.max_ratio}, eps={self.eps}, detach_normals={self.detach_normals}"
+        )

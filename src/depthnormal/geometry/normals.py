@@ -1,0 +1,304 @@
+r"""The depth-to-normal layer (Yang et al., AAAI 2018, Eq. 4-5).
+
+For pixel :math:`i` with back-projected point :math:`\phi(i) = D(i)\,K^{-1}[u, v, 1]^T`
+and a set :math:`\mathcal{P}` of neighbour pairs :math:`(p_0, p_1)`, the paper's
+normal is
+
+.. math::
+
+    n = \sum_{(p_0, p_1) \in \mathcal{P}}
+        \big(w_{p_0}(\phi(p_0) - \phi(i))\big) \times \big(w_{p_1}(\phi(p_1) - \phi(i))\big),
+    \qquad N(i) = n / \lVert n \rVert,
+
+with edge weights :math:`w_j = \exp(-\alpha\,\mathrm{mean}_c |I(j) - I(i)|)`.
+
+**How it is computed.** Writing :math:`\phi(j) - \phi(i) = \Delta_j\, r_i + D_j\, e_j`
+with :math:`\Delta_j = D_j - D_i`, :math:`r_i` the ray of :math:`i` and
+:math:`e_j = (\delta u_j / f_x, \delta v_j / f_y, 0)` the step between the rays,
+each cross product expands (using :math:`r \times r = 0`) into three scalar sums
+per pixel,
+
+.. math::
+
+    \tilde P = \sum_p w_p (\Delta_0 D_1\,\delta v_1 - D_0 \Delta_1\,\delta v_0), \quad
+    \tilde Q = \sum_p w_p (\Delta_0 D_1\,\delta u_1 - D_0 \Delta_1\,\delta u_0), \quad
+    \tilde S = \sum_p w_p D_0 D_1 (\delta u_0\,\delta v_1 - \delta v_0\,\delta u_1),
+
+and :math:`f_x f_y\, n = (-f_x \tilde P,\; f_y \tilde Q,\;
+(u - c_x)\tilde P - (v - c_y)\tilde Q + \tilde S)`. The layer therefore never forms
+3-vectors per neighbour: it is a few dozen fused-friendly scalar map operations,
+and its differences :math:`\Delta` are taken before any product, so planes stay
+exact in float32. Two facts follow from the expansion:
+
+* :math:`n \cdot r_i = \tilde S / (f_x f_y)`, and every pair is ordered so that
+  :math:`\delta u_0 \delta v_1 - \delta v_0 \delta u_1 < 0`. With positive depths
+  :math:`\tilde S < 0`: **the normal always faces the camera** and never vanishes,
+  so no orientation flip or degenerate-case fallback is needed.
+* On a plane every difference vector lies in the plane, so every pair's cross
+  product is a positive multiple of the plane normal and the result is exact for
+  any weights, at every pixel, borders included.
+
+**Pairs.** ``neighbours=8`` uses the paper's four perpendicular pairs, each of the
+8 neighbours once: (down, right), (up, left), (up-left, down-left),
+(down-right, up-right). ``neighbours=4`` uses the four quadrant pairs (down, right),
+(right, up), (up, left), (left, down); with uniform weights in the interior their
+sum equals the central-difference normal :math:`(\phi_r - \phi_l) \times
+(\phi_d - \phi_u)` up to sign. At the border, pairs with a member outside the image
+are dropped. Two corners (top-right and bottom-left) have no complete 8-neighbour
+pair; there, and only there, the quadrant pairs (left, down) / (right, up) are used.
+
+**Edge weights.** A pair's weight is :math:`w_{p_0} w_{p_1}`; the per-pixel weights
+are rescaled so that the largest is 1 (the normal is scale-invariant), so a large
+``alpha`` never underflows every weight to zero.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from depthnormal._checks import (
+    check_alpha,
+    check_choice,
+    check_depth,
+    check_intrinsics,
+    check_like,
+    check_positive_int,
+)
+from depthnormal._dtype import working_dtype
+from depthnormal.geometry._stencil import (
+    DOWN,
+    DOWN_LEFT,
+    DOWN_RIGHT,
+    LEFT,
+    RIGHT,
+    UP,
+    UP_LEFT,
+    UP_RIGHT,
+    Offset,
+    Padded,
+    image_differences,
+    inside,
+    shifted_exp_weights,
+)
+from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
+
+__all__ = ["DEFAULT_ALPHA", "DepthToNormal", "depth_to_normal"]
+
+#: Default edge-weight sharpness for images in ``[0, 1]``. See the docs page
+#: *Choosing alpha* for the measurement behind it.
+DEFAULT_ALPHA: float = 10.0
+
+Pair = tuple[Offset, Offset]
+
+_PAPER_PAIRS: tuple[Pair, ...] = (
+    (DOWN, RIGHT),
+    (UP, LEFT),
+    (UP_LEFT, DOWN_LEFT),
+    (DOWN_RIGHT, UP_RIGHT),
+)
+_QUADRANT_PAIRS: tuple[Pair, ...] = ((DOWN, RIGHT), (RIGHT, UP), (UP, LEFT), (LEFT, DOWN))
+# The quadrant pairs that the paper's set lacks: the only complete pairs at the
+# top-right and bottom-left corners.
+_CORNER_PAIRS: tuple[Pair, ...] = ((RIGHT, UP), (LEFT, DOWN))
+
+
+def _combine(a: Tensor, ca: int, b: Tensor, cb: int) -> Tensor | None:
+    """``ca * a + cb * b`` for small integer coefficients, skipping zero terms."""
+    terms = [
+        t * c if c not in (1, -1) else (t if c == 1 else -t) for t, c in ((a, ca), (b, cb)) if c
+    ]
+    if not terms:
+        return None
+    return terms[0] if len(terms) == 1 else terms[0] + terms[1]
+
+
+def _accumulate(total: Tensor | None, term: Tensor | None) -> Tensor | None:
+    if term is None:
+        return total
+    return term if total is None else total + term
+
+
+def _pair_weights(
+    pairs: tuple[Pair, ...],
+    masks: list[Tensor],
+    differences: dict[Offset, Tensor] | None,
+    alpha: float,
+    dtype: torch.dtype,
+) -> list[Tensor]:
+    """Per-pair weights ``(B or 1, 1, H, W)``: border masks times edge weights."""
+    if differences is None:
+        return [m.to(dtype) for m in masks]
+    dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
+    return shifted_exp_weights(dissimilarity, masks, alpha)
+
+
+def depth_to_normal(
+    depth: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    alpha: float = DEFAULT_ALPHA,
+    neighbours: int = 8,
+    dilation: int = 1,
+) -> Tensor:
+    r"""Surface normals from a depth map by weighted neighbour cross products.
+
+    The paper's depth-to-normal layer (Eq. 4-5); see the module documentation for
+    the pairs, the border rule and how it is computed.
+
+    Conventions:
+        OpenCV camera frame; normals are unit length and face the camera
+        (:math:`N \cdot \phi < 0`): a fronto-parallel plane gives ``(0, 0, -1)``.
+        (Kornia's ``depth_to_normals`` returns the opposite orientation.)
+        Gradients flow to ``depth`` only; ``image`` is a constant guide.
+        float16/bfloat16 inputs are computed in float32 and returned in their dtype.
+
+    Args:
+        depth: z-depth ``(B, 1, H, W)``, finite and positive, ``H, W >= 2 * dilation``.
+        intrinsics: pinhole ``(3, 3)`` or ``(B, 3, 3)``.
+        image: optional guide ``(B, C, H, W)`` in ``[0, 1]``, any ``C``; edge weights
+            :math:`\exp(-\alpha\,\mathrm{mean}_c|I(j) - I(i)|)` come from it. Without an
+            image the weights are uniform.
+        alpha: edge-weight sharpness; ``0`` turns edge-awareness off.
+        neighbours: ``8`` (the paper's four pairs) or ``4`` (the quadrant pairs).
+        dilation: neighbour distance in pixels.
+
+    Returns:
+        Unit normals ``(B, 3, H, W)``, channel order ``(x, y, z)``, dtype of ``depth``.
+
+    Raises:
+        ValueError: on mis-shaped inputs, non-positive or non-finite depth, singular
+            intrinsics, mismatched batch or spatial sizes, or bad options.
+        TypeError: on non-tensor or non-floating inputs.
+
+    Example:
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 40.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> depth = torch.full((1, 1, 12, 16), 3.0)   # a fronto-parallel plane
+        >>> normals = depth_to_normal(depth, K)
+        >>> normals.shape
+        torch.Size([1, 3, 12, 16])
+        >>> bool((normals[:, 2] == -1).all())
+        True
+    """
+    depth = check_depth(depth)
+    check_positive_int(dilation, "dilation")
+    check_choice(neighbours, "neighbours", (4, 8))
+    alpha = check_alpha(alpha)
+    batch, _, height, width = depth.shape
+    # Every pixel needs a horizontal and a vertical neighbour inside the image.
+    if height < 2 * dilation or width < 2 * dilation:
+        raise ValueError(
+            f"depth must be at least {2 * dilation}x{2 * dilation} pixels for dilation="
+            f"{dilation}, got {height}x{width}"
+        )
+    k = check_intrinsics(intrinsics, batch, depth)
+    if image is not None:
+        check_like(image, "image", depth, "depth")
+
+    dtype = working_dtype(depth.dtype)
+    k = k.to(dtype)
+    d = depth.to(dtype)
+    device = depth.device
+
+    def pair_inside(pair: Pair) -> Tensor:
+        return inside(height, width, pair[0], device, dilation) & inside(
+            height, width, pair[1], device, dilation
+        )
+
+    if neighbours == 8:
+        pairs = _PAPER_PAIRS + _CORNER_PAIRS
+        masks = [pair_inside(pair) for pair in pairs]
+        has_paper_pair = masks[0] | masks[1] | masks[2] | masks[3]
+        masks[4] = masks[4] & ~has_paper_pair
+        masks[5] = masks[5] & ~has_paper_pair
+    else:
+        pairs = _QUADRANT_PAIRS
+        masks = [pair_inside(pair) for pair in pairs]
+
+    differences = None
+    if image is not None and alpha > 0:
+        used = sorted({o for pair in pairs for o in pair})
+        diffs = image_differences(image.to(dtype), tuple(used), dilation)
+        differences = dict(zip(used, diffs, strict=True))
+    weights = _pair_weights(pairs, masks, differences, alpha, dtype)
+
+    padded = Padded(d, dilation)
+    centre = padded.at((0, 0))
+    neighbour: dict[Offset, Tensor] = {}
+    step: dict[Offset, Tensor] = {}
+    for pair in pairs:
+        for o in pair:
+            if o not in neighbour:
+                neighbour[o] = padded.at(o, dilation)
+                step[o] = neighbour[o] - centre
+
+    s = dilation
+    p_sum = q_sum = s_sum = None
+    for (o0, o1), w in zip(pairs, weights, strict=True):
+        (du0, dv0), (du1, dv1) = o0, o1
+        d0, d1 = neighbour[o0], neighbour[o1]
+        a = w * step[o0] * d1  # w * Delta_0 * D_1
+        b = w * d0 * step[o1]  # w * D_0 * Delta_1
+        p_sum = _accumulate(p_sum, _combine(a, dv1 * s, b, -dv0 * s))
+        q_sum = _accumulate(q_sum, _combine(a, du1 * s, b, -du0 * s))
+        area = (du0 * dv1 - dv0 * du1) * s * s
+        s_sum = _accumulate(s_sum, (w * d0 * d1) * area)
+    if p_sum is None or q_sum is None or s_sum is None:  # pragma: no cover - pair tables
+        raise RuntimeError("internal error: a pair table without x, y or area terms")
+
+    fx, fy, _, _ = intrinsics_parameters(k)
+    u_c, v_c = _centred_coordinates(k, height, width)
+    n_x = -fx * p_sum
+    n_y = fy * q_sum
+    n_z = u_c * p_sum - v_c * q_sum + s_sum
+    # |n| >= |S| / |r| > 0 for positive depth; the clamp only guards underflow of
+    # absurdly small depths.
+    inv_norm = torch.rsqrt((n_x * n_x + n_y * n_y + n_z * n_z).clamp_min(torch.finfo(dtype).tiny))
+    normals = torch.cat([n_x, n_y, n_z], dim=1) * inv_norm
+    return normals.to(depth.dtype)
+
+
+class DepthToNormal(nn.Module):
+    r"""Module form of :func:`depth_to_normal`; options fixed at construction.
+
+    Args:
+        alpha: edge-weight sharpness; ``0`` turns edge-awareness off.
+        neighbours: ``8`` or ``4``.
+        dilation: neighbour distance in pixels.
+
+    Shape:
+        - depth: ``(B, 1, H, W)``; intrinsics: ``(3, 3)`` or ``(B, 3, 3)``;
+          image: ``(B, C, H, W)`` or ``None``.
+        - output: ``(B, 3, H, W)``.
+
+    Example:
+        >>> layer = DepthToNormal(alpha=10.0)
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 40.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> layer(torch.ones(2, 1, 6, 8), K, torch.rand(2, 3, 6, 8)).shape
+        torch.Size([2, 3, 6, 8])
+    """
+
+    def __init__(
+        self, alpha: float = DEFAULT_ALPHA, neighbours: int = 8, dilation: int = 1
+    ) -> None:
+        super().__init__()
+        self.alpha = check_alpha(alpha)
+        check_choice(neighbours, "neighbours", (4, 8))
+        self.neighbours = neighbours
+        self.dilation = check_positive_int(dilation, "dilation")
+
+    def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
+        """Normals ``(B, 3, H, W)`` of ``depth``; see :func:`depth_to_normal`."""
+        return depth_to_normal(
+            depth,
+            intrinsics,
+            image,
+            alpha=self.alpha,
+            neighbours=self.neighbours,
+            dilation=self.dilation,
+        )
+
+    def extra_repr(self) -> str:
+        """The options, for ``repr``."""
+        return f"alpha={self.alpha}, neighbours={self.neighbours}, dilation={self.dilation}"
