@@ -44,8 +44,12 @@ exact in float32. Two facts follow from the expansion:
 (right, up), (up, left), (left, down); with uniform weights in the interior their
 sum equals the central-difference normal :math:`(\phi_r - \phi_l) \times
 (\phi_d - \phi_u)` up to sign. At the border, pairs with a member outside the image
-are dropped. Two corners (top-right and bottom-left) have no complete 8-neighbour
-pair; there, and only there, the quadrant pairs (left, down) / (right, up) are used.
+are dropped, and in that border band (the outer ``dilation`` pixels) the two quadrant
+pairs the paper's set lacks, (right, up) and (left, down), are added where complete.
+This matters twice: the top-right and bottom-left corners have no complete paper
+pair at all, and a border pixel beside a colour edge would otherwise keep a single
+pair, which may cross the edge, so no edge weight could discount it. The interior
+uses exactly the paper's four pairs.
 
 **Edge weights.** A pair's weight is :math:`w_{p_0} w_{p_1}`; the per-pixel weights
 are rescaled so that the largest is 1 (the normal is scale-invariant), so a large
@@ -98,8 +102,10 @@ _PAPER_PAIRS: tuple[Pair, ...] = (
     (DOWN_RIGHT, UP_RIGHT),
 )
 _QUADRANT_PAIRS: tuple[Pair, ...] = ((DOWN, RIGHT), (RIGHT, UP), (UP, LEFT), (LEFT, DOWN))
-# The quadrant pairs that the paper's set lacks: the only complete pairs at the
-# top-right and bottom-left corners.
+# The quadrant pairs that the paper's set lacks. Used only in the border band, where some
+# paper pair is incomplete: they are the only complete pairs at the top-right and
+# bottom-left corners, and elsewhere on the border they give a second, same-side pair, so
+# a pixel next to an edge is not left with a single pair that crosses it.
 _CORNER_PAIRS: tuple[Pair, ...] = ((RIGHT, UP), (LEFT, DOWN))
 
 
@@ -209,9 +215,9 @@ def depth_to_normal(
     if neighbours == 8:
         pairs = _PAPER_PAIRS + _CORNER_PAIRS
         masks = [pair_inside(pair) for pair in pairs]
-        has_paper_pair = masks[0] | masks[1] | masks[2] | masks[3]
-        masks[4] = masks[4] & ~has_paper_pair
-        masks[5] = masks[5] & ~has_paper_pair
+        interior = masks[0] & masks[1] & masks[2] & masks[3]
+        masks[4] = masks[4] & ~interior
+        masks[5] = masks[5] & ~interior
     else:
         pairs = _QUADRANT_PAIRS
         masks = [pair_inside(pair) for pair in pairs]

@@ -1,0 +1,129 @@
+"""Analytic scenes with exact ground truth, written independently of the library.
+
+Nothing here calls depthnormal: rays, planes and surface normals are built from
+first principles so that tests compare the library against an outside truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from torch import Tensor
+
+
+def intrinsics(fx: float, fy: float, cx: float, cy: float, dtype=torch.float64) -> Tensor:
+    return torch.tensor([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], dtype=dtype)
+
+
+def rays(K: Tensor, height: int, width: int) -> Tensor:
+    """(3, H, W) rays ((u - cx) / fx, (v - cy) / fy, 1), by meshgrid."""
+    v, u = torch.meshgrid(
+        torch.arange(height, dtype=K.dtype), torch.arange(width, dtype=K.dtype), indexing="ij"
+    )
+    x = (u - K[0, 2]) / K[0, 0]
+    y = (v - K[1, 2]) / K[1, 1]
+    return torch.stack([x, y, torch.ones_like(x)])
+
+
+def plane_depth(normal: Tensor, offset: float, K: Tensor, height: int, width: int) -> Tensor:
+    """(1, 1, H, W) depth of the plane {X : normal . X = offset}, offset < 0."""
+    denom = torch.einsum("c,chw->hw", normal.to(K.dtype), rays(K, height, width))
+    return (offset / denom)[None, None]
+
+
+def unit(v) -> Tensor:
+    v = torch.as_tensor(v, dtype=torch.float64)
+    return v / v.norm()
+
+
+def angle_deg(a: Tensor, b: Tensor, dim: int = 1) -> Tensor:
+    """Angle in degrees between vector fields along ``dim`` (computed stably)."""
+    a = a / a.norm(dim=dim, keepdim=True)
+    b = b / b.norm(dim=dim, keepdim=True)
+    cross = torch.linalg.cross(a, b, dim=dim).norm(dim=dim)
+    dot = (a * b).sum(dim)
+    return torch.rad2deg(torch.atan2(cross, dot))
+
+
+def function_surface(
+    f: Callable[[Tensor, Tensor], Tensor], K: Tensor, height: int, width: int
+) -> tuple[Tensor, Tensor]:
+    """Depth D = f(x, y) on normalised coordinates and its exact normals.
+
+    phi(x, y) = f (x, y, 1); the tangents d phi / dx and d phi / dy come from autograd
+    of f, and their cross product, turned to face the camera, is the true normal.
+    """
+    r = rays(K, height, width)
+    x = r[0].clone().requires_grad_(True)
+    y = r[1].clone().requires_grad_(True)
+    depth = f(x, y)
+    fx_, fy_ = torch.autograd.grad(depth.sum(), (x, y))
+    depth = depth.detach()
+    ray = torch.stack([x.detach(), y.detach(), torch.ones_like(depth)])
+    tx = fx_ * ray + depth * torch.stack([torch.ones_like(depth), 0 * depth, 0 * depth])
+    ty = fy_ * ray + depth * torch.stack([0 * depth, torch.ones_like(depth), 0 * depth])
+    n = torch.linalg.cross(tx, ty, dim=0)
+    n = n * torch.where((n * ray).sum(0) > 0, -1.0, 1.0)
+    return depth[None, None], (n / n.norm(dim=0))[None]
+
+
+def sphere(K: Tensor, height: int, width: int, centre=(0.0, 0.0, 5.0), radius: float = 3.0):
+    """Ray-cast depth and outward normals of a sphere filling the view."""
+    r = rays(K, height, width)
+    c = torch.tensor(centre, dtype=K.dtype).view(3, 1, 1)
+    rr = (r * r).sum(0)
+    rc = (r * c).sum(0)
+    disc = rc * rc - rr * ((c * c).sum() - radius * radius)
+    assert bool((disc > 0).all()), "sphere must cover every pixel"
+    t = (rc - disc.sqrt()) / rr
+    n = t * r - c
+    return t[None, None], (n / n.norm(dim=0))[None]
+
+
+def paraboloid(K: Tensor, height: int, width: int):
+    return function_surface(lambda x, y: 4.0 + 3.0 * (x * x + 0.5 * y * y), K, height, width)
+
+
+def sinusoid(K: Tensor, height: int, width: int):
+    return function_surface(
+        lambda x, y: 5.0 + 0.4 * torch.sin(3.0 * x) * torch.cos(2.0 * y + 0.3), K, height, width
+    )
+
+
+def view_intrinsics(height: int, width: int, fov_x_deg: float = 60.0, dtype=torch.float64):
+    """Intrinsics with a fixed field of view at any resolution (fx != fy, off-centre)."""
+    fx = (width / 2) / math.tan(math.radians(fov_x_deg) / 2)
+    return intrinsics(fx, 1.1 * fx, 0.47 * (width - 1), 0.53 * (height - 1), dtype)
+
+
+def motorcycle(step: int = 2) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """Middlebury 2014 motorcycle from scikit-image: image, depth (m), valid mask, K.
+
+    Invalid (inf-disparity) pixels are filled by repeated averaging of valid
+    neighbours so that the layers see positive depth everywhere; ``valid`` marks the
+    original measurements. ``step`` subsamples rows and columns (intrinsics follow).
+    """
+    import skimage.data
+
+    left, _, disparity = skimage.data.stereo_motorcycle()
+    f, cx, cy, doffs, baseline_m = 994.978, 311.193, 254.877, 31.086, 0.193001
+    valid = np.isfinite(disparity)
+    depth = np.where(valid, f * baseline_m / (np.where(valid, disparity, 0) + doffs), 0.0)
+    image = torch.from_numpy(left[::step, ::step].astype(np.float64) / 255.0).permute(2, 0, 1)[None]
+    depth_t = torch.from_numpy(depth[::step, ::step].copy())[None, None]
+    valid_t = torch.from_numpy(valid[::step, ::step].copy())[None, None]
+    filled = depth_t.clone()
+    known = valid_t.clone().double()
+    kernel = torch.ones(1, 1, 3, 3, dtype=torch.float64)
+    while not bool((known > 0).all()):
+        s = torch.nn.functional.conv2d(filled * known, kernel, padding=1)
+        c = torch.nn.functional.conv2d(known, kernel, padding=1)
+        grow = (known == 0) & (c > 0)
+        filled = torch.where(grow, s / c.clamp_min(1), filled)
+        known = torch.where(grow, torch.ones_like(known), known)
+    # Subsampling by `step` keeps pixel centres u -> u / step.
+    K = intrinsics(f / step, f / step, cx / step, cy / step)
+    return image, filled, valid_t, K
