@@ -38,7 +38,11 @@ def plane_scenes(draw, min_size: int = 2, max_size: int = 17, max_tilt_deg: floa
     tilt = torch.deg2rad(torch.tensor(draw(st.floats(0.0, max_tilt_deg)), dtype=torch.float64))
     azimuth = torch.tensor(draw(st.floats(0.0, 6.283)), dtype=torch.float64)
     normal = torch.stack(
-        [torch.sin(tilt) * torch.cos(azimuth), torch.sin(tilt) * torch.sin(azimuth), -torch.cos(tilt)]
+        [
+            torch.sin(tilt) * torch.cos(azimuth),
+            torch.sin(tilt) * torch.sin(azimuth),
+            -torch.cos(tilt),
+        ]
     )
     offset = -draw(st.floats(0.3, 20.0))
     r = rays(K, height, width)
@@ -47,7 +51,9 @@ def plane_scenes(draw, min_size: int = 2, max_size: int = 17, max_tilt_deg: floa
     depth = plane_depth(normal, offset, K, height, width)
     assume(bool((depth < 1e3).all()))
     seed = draw(st.integers(0, 2**31 - 1))
-    image = torch.rand(1, 3, height, width, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
+    image = torch.rand(
+        1, 3, height, width, generator=torch.Generator().manual_seed(seed), dtype=torch.float64
+    )
     return PlaneScene(depth=depth, normal=normal, K=K, image=image)
 
 

@@ -250,6 +250,7 @@ def test_module_matches_function():
     K = intrinsics(20.0, 30.0, 4.0, 3.0, torch.float32)
     layer = DepthToNormal(alpha=5.0, neighbours=4, dilation=2)
     assert torch.equal(
-        layer(depth, K, image), depth_to_normal(depth, K, image, alpha=5.0, neighbours=4, dilation=2)
+        layer(depth, K, image),
+        depth_to_normal(depth, K, image, alpha=5.0, neighbours=4, dilation=2),
     )
     assert "neighbours=4" in repr(layer)

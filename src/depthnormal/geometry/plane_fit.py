@@ -17,6 +17,11 @@ eigenvector is the largest cross product of two rows of :math:`C - \lambda_0 I`
 repeated *larger* eigenvalue (e.g. an isotropic window on a fronto-parallel
 plane), where ``eigh``'s backward divides by zero.
 
+The fit minimises *squared* residuals, so a far outlier (a point across a depth
+step) needs a much smaller weight to be ignored than in
+:func:`~depthnormal.geometry.depth_to_normal`, where weights scale the difference
+vectors linearly: near depth edges use a larger ``alpha`` here.
+
 Slow but exact on planes; tests use it as an independent oracle for
 :func:`~depthnormal.geometry.depth_to_normal`.
 

@@ -1,0 +1,128 @@
+"""Naive per-pixel NumPy implementations of the documented formulas.
+
+They follow the docstrings literally (explicit 3-D points, cross products, loops)
+and share no code with the library, so agreement on random, non-planar inputs
+pins down the vectorised algebra, the border rules and the validity rules.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+DOWN, UP, LEFT, RIGHT = (0, 1), (0, -1), (-1, 0), (1, 0)
+UL, DL, DR, UR = (-1, -1), (-1, 1), (1, 1), (1, -1)
+PAPER = [(DOWN, RIGHT), (UP, LEFT), (UL, DL), (DR, UR)]
+EXTRA = [(RIGHT, UP), (LEFT, DOWN)]
+QUADRANT = [(DOWN, RIGHT), (RIGHT, UP), (UP, LEFT), (LEFT, DOWN)]
+OFFSETS_8 = [RIGHT, DOWN, LEFT, UP, DR, DL, UL, UR]
+OFFSETS_4 = [RIGHT, DOWN, LEFT, UP]
+
+
+def _points(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
+    h, w = depth.shape
+    pts = np.zeros((h, w, 3))
+    Kinv = np.linalg.inv(K)
+    for v in range(h):
+        for u in range(w):
+            pts[v, u] = depth[v, u] * (Kinv @ np.array([u, v, 1.0]))
+    return pts
+
+
+def _weight(image, v, u, vj, uj, alpha):
+    if image is None or alpha == 0:
+        return 1.0
+    return float(np.exp(-alpha * np.abs(image[:, vj, uj] - image[:, v, u]).mean()))
+
+
+def depth_to_normal(depth, K, image=None, alpha=0.0, neighbours=8, dilation=1):
+    """depth (H, W), K (3, 3), image (C, H, W) -> normals (3, H, W)."""
+    h, w = depth.shape
+    pts = _points(depth, K)
+    out = np.zeros((3, h, w))
+
+    def inside(v, u, o):
+        return 0 <= u + o[0] * dilation < w and 0 <= v + o[1] * dilation < h
+
+    for v in range(h):
+        for u in range(w):
+            if neighbours == 8:
+                complete = [p for p in PAPER if inside(v, u, p[0]) and inside(v, u, p[1])]
+                pairs = list(complete)
+                if len(complete) < 4:
+                    pairs += [p for p in EXTRA if inside(v, u, p[0]) and inside(v, u, p[1])]
+            else:
+                pairs = [p for p in QUADRANT if inside(v, u, p[0]) and inside(v, u, p[1])]
+            n = np.zeros(3)
+            for o0, o1 in pairs:
+                vecs = []
+                for o in (o0, o1):
+                    vj, uj = v + o[1] * dilation, u + o[0] * dilation
+                    vecs.append(_weight(image, v, u, vj, uj, alpha) * (pts[vj, uj] - pts[v, u]))
+                n += np.cross(vecs[0], vecs[1])
+            out[:, v, u] = n / np.linalg.norm(n)
+    return out
+
+
+def normal_to_depth(
+    depth, normals, K, image=None, alpha=0.0, neighbours=8, dilation=1, max_ratio=2.0, eps=1e-3
+):
+    """depth (H, W), normals (3, H, W) -> refined depth (H, W), weights (K, H, W)."""
+    h, w = depth.shape
+    Kinv = np.linalg.inv(K)
+    offsets = OFFSETS_8 if neighbours == 8 else OFFSETS_4
+    out = depth.copy()
+    weights = np.zeros((len(offsets), h, w))
+    for v in range(h):
+        for u in range(w):
+            ray_j = Kinv @ np.array([u, v, 1.0])
+            num = den = 0.0
+            cand_w = []
+            for o in offsets:
+                ui, vi = u + o[0] * dilation, v + o[1] * dilation
+                if not (0 <= ui < w and 0 <= vi < h):
+                    cand_w.append(0.0)
+                    continue
+                n_i = normals[:, vi, ui]
+                ray_i = Kinv @ np.array([ui, vi, 1.0])
+                denom = n_i @ ray_j
+                if abs(denom) <= eps:
+                    cand_w.append(0.0)
+                    continue
+                ratio = (n_i @ ray_i) / denom
+                if not (1.0 / max_ratio <= ratio <= max_ratio):
+                    cand_w.append(0.0)
+                    continue
+                wt = _weight(image, v, u, vi, ui, alpha)
+                num += wt * depth[vi, ui] * ratio
+                den += wt
+                cand_w.append(wt)
+            if den > 0:
+                out[v, u] = num / den
+                weights[:, v, u] = np.array(cand_w) / den
+    return out, weights
+
+
+def plane_fit_normal(depth, K, image=None, alpha=0.0, kernel_size=3):
+    """Weighted total-least-squares plane by SVD -> normals (3, H, W)."""
+    h, w = depth.shape
+    pts = _points(depth, K)
+    r = kernel_size // 2
+    out = np.zeros((3, h, w))
+    Kinv = np.linalg.inv(K)
+    for v in range(h):
+        for u in range(w):
+            P, W = [], []
+            for dv in range(-r, r + 1):
+                for du in range(-r, r + 1):
+                    vj, uj = v + dv, u + du
+                    if 0 <= vj < h and 0 <= uj < w:
+                        P.append(pts[vj, uj])
+                        W.append(_weight(image, v, u, vj, uj, alpha))
+            P, W = np.array(P), np.array(W)
+            mean = (W[:, None] * P).sum(0) / W.sum()
+            A = np.sqrt(W)[:, None] * (P - mean)
+            n = np.linalg.svd(A)[2][-1]
+            if n @ (Kinv @ np.array([u, v, 1.0])) > 0:
+                n = -n
+            out[:, v, u] = n
+    return out
