@@ -231,7 +231,7 @@ def test_horizontal_flip_negates_x_eight_neighbours_smooth_surface(name):
 
 @given(scene=plane_scenes(min_size=3))
 def test_horizontal_flip_exact_on_planes(scene):
-    h, w = scene.depth.shape[-2:]
+    w = scene.depth.shape[-1]
     K_flip = scene.K.clone()
     K_flip[0, 2] = w - 1 - scene.K[0, 2]
     base = depth_to_normal(scene.depth, scene.K, scene.image)

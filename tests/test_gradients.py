@@ -1,6 +1,6 @@
 import pytest
 import torch
-from helpers import intrinsics, plane_depth, rays, unit
+from helpers import intrinsics, plane_depth, rays
 from torch.autograd import gradcheck, gradgradcheck
 
 from depthnormal import depth_to_normal, normal_to_depth, plane_fit_normal
@@ -24,7 +24,7 @@ def test_depth_to_normal_gradcheck_small_all_pixels(neighbours, dilation, alpha)
     depth.requires_grad_(True)
     f = lambda d: depth_to_normal(
         d, K, image, alpha=alpha, neighbours=neighbours, dilation=dilation
-    )  # noqa: E731
+    )
     assert gradcheck(f, (depth,))
 
 

@@ -124,13 +124,13 @@ def test_bad_normals_names_normals(normals):
 
 @pytest.mark.parametrize("op", ALL, ids=lambda f: f.__name__)
 def test_device_mismatch_names_the_argument(op):
-    with pytest.raises(ValueError, match="intrinsics.*device"):
+    with pytest.raises(ValueError, match=r"intrinsics.*device"):
         op(intrinsics=K.to("meta"))
 
 
 @pytest.mark.parametrize("op", LAYERS, ids=lambda f: f.__name__)
 def test_image_device_mismatch(op):
-    with pytest.raises(ValueError, match="image.*device"):
+    with pytest.raises(ValueError, match=r"image.*device"):
         op(image=IMAGE.to("meta"))
 
 
