@@ -22,9 +22,10 @@ K = intrinsics(6.0, 5.0, 2.3, 1.8)
 def test_depth_to_normal_gradcheck_small_all_pixels(neighbours, dilation, alpha):
     depth, image = _inputs(neighbours + dilation)
     depth.requires_grad_(True)
-    f = lambda d: depth_to_normal(
-        d, K, image, alpha=alpha, neighbours=neighbours, dilation=dilation
-    )
+
+    def f(d):
+        return depth_to_normal(d, K, image, alpha=alpha, neighbours=neighbours, dilation=dilation)
+
     assert gradcheck(f, (depth,))
 
 
