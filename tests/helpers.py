@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import numpy as np
 import torch
 from torch import Tensor
 
@@ -99,31 +98,8 @@ def view_intrinsics(height: int, width: int, fov_x_deg: float = 60.0, dtype=torc
     return intrinsics(fx, 1.1 * fx, 0.47 * (width - 1), 0.53 * (height - 1), dtype)
 
 
-def motorcycle(step: int = 2) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Middlebury 2014 motorcycle from scikit-image: image, depth (m), valid mask, K.
+def motorcycle(step: int = 2):
+    """Middlebury motorcycle: image, filled depth (m), valid mask, K (library loader)."""
+    from depthnormal.samples import middlebury_motorcycle
 
-    Invalid (inf-disparity) pixels are filled by repeated averaging of valid
-    neighbours so that the layers see positive depth everywhere; ``valid`` marks the
-    original measurements. ``step`` subsamples rows and columns (intrinsics follow).
-    """
-    import skimage.data
-
-    left, _, disparity = skimage.data.stereo_motorcycle()
-    f, cx, cy, doffs, baseline_m = 994.978, 311.193, 254.877, 31.086, 0.193001
-    valid = np.isfinite(disparity)
-    depth = np.where(valid, f * baseline_m / (np.where(valid, disparity, 0) + doffs), 0.0)
-    image = torch.from_numpy(left[::step, ::step].astype(np.float64) / 255.0).permute(2, 0, 1)[None]
-    depth_t = torch.from_numpy(depth[::step, ::step].copy())[None, None]
-    valid_t = torch.from_numpy(valid[::step, ::step].copy())[None, None]
-    filled = depth_t.clone()
-    known = valid_t.clone().double()
-    kernel = torch.ones(1, 1, 3, 3, dtype=torch.float64)
-    while not bool((known > 0).all()):
-        s = torch.nn.functional.conv2d(filled * known, kernel, padding=1)
-        c = torch.nn.functional.conv2d(known, kernel, padding=1)
-        grow = (known == 0) & (c > 0)
-        filled = torch.where(grow, s / c.clamp_min(1), filled)
-        known = torch.where(grow, torch.ones_like(known), known)
-    # Subsampling by `step` keeps pixel centres u -> u / step.
-    K = intrinsics(f / step, f / step, cx / step, cy / step)
-    return image, filled, valid_t, K
+    return middlebury_motorcycle(step=step)

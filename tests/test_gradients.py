@@ -143,9 +143,7 @@ def test_gradients_finite(op, dtype, case):
         d, _, Kc = _grazing_plane(8, 10, 0.03)
         depth = d.expand(2, 1, 8, 10)
     elif case == "tiny_weights":
-        alpha_image = (torch.arange(80, dtype=torch.float64).view(1, 1, 8, 10) % 2).expand(
-            2, 3, 8, 10
-        )
+        alpha_image = (torch.arange(80, dtype=torch.float64).view(1, 1, 8, 10) % 2).expand(2, 3, 8, 10)
     depth = depth.to(dtype).clone().requires_grad_(True)
     out = OPS[op](depth, Kc.to(dtype), alpha_image.to(dtype))
     assert out.dtype == dtype

@@ -61,9 +61,7 @@ def test_either_normal_orientation_gives_the_same_depth():
 
 def test_weights_renormalise_and_fallback_keeps_input_depth():
     K = intrinsics(20.0, 20.0, 3.0, 3.0)
-    depth = (
-        torch.rand(1, 1, 7, 7, generator=torch.Generator().manual_seed(1), dtype=torch.float64) + 1
-    )
+    depth = torch.rand(1, 1, 7, 7, generator=torch.Generator().manual_seed(1), dtype=torch.float64) + 1
     # Normals perpendicular to every ray through the centre column: |N . r(j)| tiny.
     r = rays(K, 7, 7)
     tangent = torch.linalg.cross(
@@ -95,9 +93,7 @@ def test_ratio_bound_drops_far_candidates():
 def test_border_candidates_outside_image_get_zero_weight():
     K = intrinsics(30.0, 30.0, 2.0, 2.0)
     depth = torch.full((1, 1, 5, 5), 2.0, dtype=torch.float64)
-    normals = (
-        torch.tensor([0.0, 0.0, -1.0], dtype=torch.float64).view(1, 3, 1, 1).expand(1, 3, 5, 5)
-    )
+    normals = torch.tensor([0.0, 0.0, -1.0], dtype=torch.float64).view(1, 3, 1, 1).expand(1, 3, 5, 5)
     _, w = normal_to_depth(depth, normals, K, return_weights=True)
     right = NEIGHBOUR_OFFSETS[8].index((1, 0))
     assert bool((w[0, right, :, -1] == 0).all())
@@ -131,9 +127,7 @@ def test_scaling_depth_scales_output(scale):
     K = intrinsics(12.0, 10.0, 4.0, 3.0)
     normals = depth_to_normal(depth, K, image)
     base = normal_to_depth(depth, normals, K, image)
-    assert torch.allclose(
-        normal_to_depth(depth * scale, normals, K, image), base * scale, rtol=1e-12
-    )
+    assert torch.allclose(normal_to_depth(depth * scale, normals, K, image), base * scale, rtol=1e-12)
     assert torch.allclose(
         normal_to_depth(depth * scale, depth_to_normal(depth * scale, K, image), K, image),
         base * scale,
@@ -185,8 +179,6 @@ def test_module_matches_function():
     K = intrinsics(20.0, 30.0, 4.0, 3.0, torch.float32)
     normals = depth_to_normal(depth, K, image)
     layer = NormalToDepth(alpha=5.0, neighbours=4, dilation=2, max_ratio=1.5)
-    expected = normal_to_depth(
-        depth, normals, K, image, alpha=5.0, neighbours=4, dilation=2, max_ratio=1.5
-    )
+    expected = normal_to_depth(depth, normals, K, image, alpha=5.0, neighbours=4, dilation=2, max_ratio=1.5)
     assert torch.equal(layer(depth, normals, K, image), expected)
     assert "max_ratio=1.5" in repr(layer)

@@ -59,9 +59,7 @@ def test_collinear_window_falls_back_to_the_reversed_ray():
 def test_module_matches_function():
     K = intrinsics(20.0, 30.0, 4.0, 3.0)
     depth = plane_depth(unit([0.1, 0.2, -1.0]), -2.0, K, 6, 7)
-    assert torch.equal(
-        PlaneFitNormal(5, 3.0)(depth, K), plane_fit_normal(depth, K, kernel_size=5, alpha=3.0)
-    )
+    assert torch.equal(PlaneFitNormal(5, 3.0)(depth, K), plane_fit_normal(depth, K, kernel_size=5, alpha=3.0))
 
 
 @pytest.mark.parametrize("bad", [1, 2, 4])

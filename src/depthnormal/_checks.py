@@ -56,8 +56,7 @@ def check_same_device(x: Tensor, name: str, reference: Tensor, reference_name: s
     """Raise ``ValueError`` if two tensors live on different devices."""
     if x.device != reference.device:
         raise ValueError(
-            f"{name} must be on the same device as {reference_name} "
-            f"({reference.device}), got {x.device}"
+            f"{name} must be on the same device as {reference_name} ({reference.device}), got {x.device}"
         )
 
 
@@ -88,9 +87,7 @@ def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Ten
         if not bool(torch.isfinite(depth).all()):
             raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
         if not bool((depth > 0).all()):
-            raise ValueError(
-                f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}"
-            )
+            raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
     return depth
 
 
@@ -113,9 +110,7 @@ def check_intrinsics(
     if intrinsics.dim() == 2:
         intrinsics = intrinsics.unsqueeze(0)
     if intrinsics.dim() != 3 or intrinsics.shape[-2:] != (3, 3):
-        raise ValueError(
-            f"{name} must have shape (3, 3) or (B, 3, 3), got {_fmt_shape(intrinsics.shape)}"
-        )
+        raise ValueError(f"{name} must have shape (3, 3) or (B, 3, 3), got {_fmt_shape(intrinsics.shape)}")
     if intrinsics.shape[0] not in (1, batch_size):
         raise ValueError(
             f"{name} must have batch size 1 or {batch_size} to match {reference_name}, "
@@ -131,16 +126,10 @@ def check_intrinsics(
                 f"got fx={fx.tolist()}, fy={fy.tolist()}"
             )
         if not bool((intrinsics[:, 0, 1] == 0).all()):
-            raise ValueError(
-                f"{name} must have zero skew K[0, 1], got {intrinsics[:, 0, 1].tolist()}"
-            )
+            raise ValueError(f"{name} must have zero skew K[0, 1], got {intrinsics[:, 0, 1].tolist()}")
         last_row = intrinsics.new_tensor([0.0, 0.0, 1.0])
-        if not bool((intrinsics[:, 2, :] == last_row).all()) or not bool(
-            (intrinsics[:, 1, 0] == 0).all()
-        ):
-            raise ValueError(
-                f"{name} must be a pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]"
-            )
+        if not bool((intrinsics[:, 2, :] == last_row).all()) or not bool((intrinsics[:, 1, 0] == 0).all()):
+            raise ValueError(f"{name} must be a pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]")
     return intrinsics
 
 

@@ -28,23 +28,17 @@ OFFSETS_4: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP)
 OFFSETS_8: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP, DOWN_RIGHT, DOWN_LEFT, UP_LEFT, UP_RIGHT)
 
 
-class Padded:
-    """A map padded by ``pad`` pixels on every side, read back at integer offsets.
+def shift(x: Tensor, offset: Offset, scale: int = 1) -> Tensor:
+    """``x`` read at ``(u + du*scale, v + dv*scale)``, zero where that lies outside.
 
-    Replicate padding keeps every read finite and (for depth) positive; reads that
-    fall outside the image are masked by the caller, never used.
+    A negative/positive constant pad: its backward is one pad too, whereas the
+    backward of a slice of a padded tensor fills a padded-size zero buffer per view
+    (measured: normal_to_depth forward+backward 61 -> 37 ms at 4x128x416).
     """
-
-    def __init__(self, x: Tensor, pad: int) -> None:
-        self.pad = pad
-        self.height, self.width = x.shape[-2:]
-        self.padded = F.pad(x, (pad, pad, pad, pad), mode="replicate") if pad else x
-
-    def at(self, offset: Offset, scale: int = 1) -> Tensor:
-        """The map shifted so that pixel ``(u, v)`` reads ``(u + du*scale, v + dv*scale)``."""
-        du, dv = offset[0] * scale, offset[1] * scale
-        p = self.pad
-        return self.padded[..., p + dv : p + dv + self.height, p + du : p + du + self.width]
+    du, dv = offset[0] * scale, offset[1] * scale
+    if du == 0 and dv == 0:
+        return x
+    return F.pad(x, (-du, du, -dv, dv))
 
 
 def inside(height: int, width: int, offset: Offset, device: torch.device, scale: int = 1) -> Tensor:
@@ -57,33 +51,64 @@ def inside(height: int, width: int, offset: Offset, device: torch.device, scale:
     return rows.view(1, 1, height, 1) & cols.view(1, 1, 1, width)
 
 
-def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) -> list[Tensor]:
-    """``mean_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
+def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) -> dict[Offset, Tensor]:
+    """``sum_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
+
+    A channel *sum*: callers fold the ``1 / C`` of the channel mean into ``alpha``.
+    The difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
+    ``x - o``, so only one offset of each opposite pair is computed (on the padded
+    grid) and the other is a shifted view of it. Reads outside the image see the
+    replicated border and must be masked by the caller.
 
     The image is treated as a constant (no gradient flows to it), which is how every
     op here uses it: as a guide for the edge weights, never as a prediction.
     """
     with torch.no_grad():
-        padded = Padded(image, scale)
-        centre = padded.at((0, 0))
-        return [(padded.at(o, scale) - centre).abs().mean(dim=1, keepdim=True) for o in offsets]
+        s = scale
+        padded = F.pad(image, (s, s, s, s), mode="replicate")
+        hp, wp = padded.shape[-2:]
+        h, w = hp - 2 * s, wp - 2 * s
+        out: dict[Offset, Tensor] = {}
+        for o in offsets:
+            if o in out:
+                continue
+            du, dv = o[0] * s, o[1] * s
+            # Rows/cols a of the padded grid where a and a + o both lie inside it.
+            r0, r1 = max(0, -dv), hp - max(0, dv)
+            c0, c1 = max(0, -du), wp - max(0, du)
+            diff = (padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du] - padded[..., r0:r1, c0:c1]).abs()
+            diff = diff.sum(dim=1, keepdim=True)
+            # Image pixel x sits at padded a = x + s; its -o neighbour's map is read at a - o.
+            out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
+            opposite = (-o[0], -o[1])
+            if opposite in offsets:
+                out[opposite] = diff[..., s - dv - r0 : s - dv - r0 + h, s - du - c0 : s - du - c0 + w]
+        return out
 
 
-def shifted_exp_weights(
-    log_weights: list[Tensor], valid: list[Tensor], alpha: float
-) -> list[Tensor]:
-    """``valid * exp(-alpha * (g - min_valid g))`` for per-candidate dissimilarities ``g``.
+# Relative weights are floored at exp(-60) ~ 1e-26 of a pixel's largest: far below any
+# effect on a normalised sum, and it keeps exp() and later products out of subnormal
+# numbers, which on x86 CPUs are 15-35x slower than normal ones.
+_LOG_WEIGHT_FLOOR = -60.0
+
+
+def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha: float) -> list[Tensor]:
+    """``exp(-alpha * (g - min_valid g))`` for valid candidates, 0 for the others.
 
     Subtracting the per-pixel minimum over valid candidates rescales a pixel's
     weights by a common positive factor, which every caller normalises away, while
     keeping the largest weight at 1 so that large ``alpha`` cannot underflow all
-    weights to zero.
+    weights to zero. No gradient flows through the weights (they depend on the
+    image guide only).
     """
-    big = torch.finfo(log_weights[0].dtype).max
-    masked = [torch.where(m, g, big) for g, m in zip(log_weights, valid, strict=True)]
-    lowest = torch.stack(masked).amin(dim=0)
-    lowest = torch.where(lowest < big, lowest, torch.zeros_like(lowest))
-    return [
-        torch.where(m, torch.exp(-alpha * (g - lowest)), torch.zeros_like(g))
-        for g, m in zip(log_weights, valid, strict=True)
-    ]
+    with torch.no_grad():
+        big = torch.finfo(dissimilarity[0].dtype).max
+        masked = [torch.where(m, g, big) for g, m in zip(dissimilarity, valid, strict=True)]
+        # stack + amin: inductor fuses it far better than a chain of torch.minimum.
+        lowest = torch.stack(masked).amin(dim=0)
+        # A pixel without valid candidates keeps all-zero weights.
+        lowest = torch.where(lowest < big, lowest, torch.zeros_like(lowest))
+        return [
+            torch.where(m, torch.exp(((lowest - g) * alpha).clamp(_LOG_WEIGHT_FLOOR, 0.0)), 0.0)
+            for g, m in zip(dissimilarity, valid, strict=True)
+        ]

@@ -201,9 +201,7 @@ def scale_intrinsics(intrinsics: Tensor, factor: float | tuple[float, float]) ->
     intrinsics = check_tensor(intrinsics, "intrinsics")
     check_floating(intrinsics, "intrinsics")
     if intrinsics.shape[-2:] != (3, 3) or intrinsics.dim() not in (2, 3):
-        raise ValueError(
-            f"intrinsics must have shape (3, 3) or (B, 3, 3), got {tuple(intrinsics.shape)}"
-        )
+        raise ValueError(f"intrinsics must have shape (3, 3) or (B, 3, 3), got {tuple(intrinsics.shape)}")
     s_y, s_x = (factor, factor) if isinstance(factor, (int, float)) else factor
     for name, s in (("factor_y", s_y), ("factor_x", s_x)):
         if not (isinstance(s, (int, float)) and s > 0 and s < float("inf")):

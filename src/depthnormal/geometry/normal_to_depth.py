@@ -51,9 +51,8 @@ from depthnormal._dtype import working_dtype
 from depthnormal.geometry._stencil import (
     OFFSETS_4,
     OFFSETS_8,
-    Padded,
     image_differences,
-    inside,
+    shift,
     shifted_exp_weights,
 )
 from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
@@ -141,7 +140,6 @@ def normal_to_depth(
     k = k.to(dtype)
     d = depth.to(dtype)
     n = (normals.detach() if detach_normals else normals).to(dtype)
-    device = depth.device
 
     fx, fy, _, _ = intrinsics_parameters(k)
     u_c, v_c = _centred_coordinates(k, height, width)
@@ -152,31 +150,25 @@ def normal_to_depth(
     slope_x = n_x / fx
     slope_y = n_y / fy
     facing = slope_x * u_c + slope_y * v_c + n_z  # N(i) . r(i)
-    maps = Padded(torch.cat([slope_x, slope_y, facing, d], dim=1), dilation)
-
     offsets = NEIGHBOUR_OFFSETS[neighbours]
     lo, hi = 1.0 / float(max_ratio), float(max_ratio)
     candidates: list[Tensor] = []
     valid: list[Tensor] = []
     for du, dv in offsets:
-        at = maps.at((du, dv), dilation)
-        sx, sy, c, d_src = at[:, 0:1], at[:, 1:2], at[:, 2:3], at[:, 3:4]
-        denominator = c - (du * dilation) * sx - (dv * dilation) * sy  # N(i) . r(j)
+        # Everything is computed at the source pixel i and shifted once to the target
+        # j = i - (du, dv): one shift per candidate keeps the backward cheap. Shifts
+        # read zeros outside the image, where the ratio 0 < lo marks them invalid.
+        denominator = facing - (du * dilation) * slope_x - (dv * dilation) * slope_y  # N(i).r(j)
         usable = denominator.abs() > eps
-        ratio = c / torch.where(usable, denominator, torch.ones_like(denominator))
-        ok = (
-            usable
-            & (ratio >= lo)
-            & (ratio <= hi)
-            & inside(height, width, (du, dv), device, dilation)
-        )
-        candidates.append(d_src * ratio)
-        valid.append(ok)
+        ratio = facing / torch.where(usable, denominator, torch.ones_like(denominator))
+        ok = usable & (ratio >= lo) & (ratio <= hi)
+        candidates.append(shift(d * ratio, (du, dv), dilation))
+        valid.append(shift(ok.to(dtype), (du, dv), dilation) > 0)
 
     if image is not None and alpha > 0:
-        weights = shifted_exp_weights(
-            image_differences(image.to(dtype), offsets, dilation), valid, alpha
-        )
+        differences = image_differences(image.to(dtype), offsets, dilation)
+        # A channel sum: the channel mean folds into alpha.
+        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha / image.shape[1])
     else:
         weights = [m.to(dtype) for m in valid]
     numerator = weights[0] * candidates[0]

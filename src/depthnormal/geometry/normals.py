@@ -80,9 +80,9 @@ from depthnormal.geometry._stencil import (
     UP_LEFT,
     UP_RIGHT,
     Offset,
-    Padded,
     image_differences,
     inside,
+    shift,
     shifted_exp_weights,
 )
 from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
@@ -111,9 +111,7 @@ _CORNER_PAIRS: tuple[Pair, ...] = ((RIGHT, UP), (LEFT, DOWN))
 
 def _combine(a: Tensor, ca: int, b: Tensor, cb: int) -> Tensor | None:
     """``ca * a + cb * b`` for small integer coefficients, skipping zero terms."""
-    terms = [
-        t * c if c not in (1, -1) else (t if c == 1 else -t) for t, c in ((a, ca), (b, cb)) if c
-    ]
+    terms = [t * c if c not in (1, -1) else (t if c == 1 else -t) for t, c in ((a, ca), (b, cb)) if c]
     if not terms:
         return None
     return terms[0] if len(terms) == 1 else terms[0] + terms[1]
@@ -224,20 +222,20 @@ def depth_to_normal(
 
     differences = None
     if image is not None and alpha > 0:
-        used = sorted({o for pair in pairs for o in pair})
-        diffs = image_differences(image.to(dtype), tuple(used), dilation)
-        differences = dict(zip(used, diffs, strict=True))
-    weights = _pair_weights(pairs, masks, differences, alpha, dtype)
+        used = tuple(sorted({o for pair in pairs for o in pair}))
+        differences = image_differences(image.to(dtype), used, dilation)
+    # image_differences sums over channels; the channel mean folds into alpha.
+    channels = 1 if image is None else image.shape[1]
+    weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
 
-    padded = Padded(d, dilation)
-    centre = padded.at((0, 0))
     neighbour: dict[Offset, Tensor] = {}
     step: dict[Offset, Tensor] = {}
     for pair in pairs:
         for o in pair:
             if o not in neighbour:
-                neighbour[o] = padded.at(o, dilation)
-                step[o] = neighbour[o] - centre
+                # Zero outside the image, where the pair masks zero the weights.
+                neighbour[o] = shift(d, o, dilation)
+                step[o] = neighbour[o] - d
 
     s = dilation
     p_sum = q_sum = s_sum = None
@@ -285,9 +283,7 @@ class DepthToNormal(nn.Module):
         torch.Size([2, 3, 6, 8])
     """
 
-    def __init__(
-        self, alpha: float = DEFAULT_ALPHA, neighbours: int = 8, dilation: int = 1
-    ) -> None:
+    def __init__(self, alpha: float = DEFAULT_ALPHA, neighbours: int = 8, dilation: int = 1) -> None:
         super().__init__()
         self.alpha = check_alpha(alpha)
         check_choice(neighbours, "neighbours", (4, 8))

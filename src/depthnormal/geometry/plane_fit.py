@@ -133,9 +133,7 @@ def plane_fit_normal(
     if image is not None and alpha > 0:
         with torch.no_grad():
             colours = _window(image.to(dtype), kernel_size)
-            dissimilarity = (
-                (colours - colours[:, :, centre : centre + 1]).abs().mean(dim=1, keepdim=True)
-            )
+            dissimilarity = (colours - colours[:, :, centre : centre + 1]).abs().mean(dim=1, keepdim=True)
             weights = present * torch.exp(-alpha * dissimilarity)
     total = weights.sum(dim=2, keepdim=True)
     mean = (weights * window).sum(dim=2, keepdim=True) / total
@@ -182,9 +180,7 @@ class PlaneFitNormal(nn.Module):
 
     def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
         """Normals ``(B, 3, H, W)``; see :func:`plane_fit_normal`."""
-        return plane_fit_normal(
-            depth, intrinsics, image, kernel_size=self.kernel_size, alpha=self.alpha
-        )
+        return plane_fit_normal(depth, intrinsics, image, kernel_size=self.kernel_size, alpha=self.alpha)
 
     def extra_repr(self) -> str:
         """The options, for ``repr``."""

@@ -1,0 +1,125 @@
+"""Real sample data with ground-truth depth, for examples, docs and tests.
+
+The Middlebury 2014 "motorcycle" stereo pair ships with scikit-image (an optional
+dependency: ``pip install depthnormal[examples]``), so it needs no download.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+__all__ = ["RealDepthSample", "fill_invalid_depth", "middlebury_motorcycle"]
+
+# Calibration of the scikit-image copy of Middlebury 2014 "Motorcycle" (its calib.txt):
+# focal length and principal point of the left camera in pixels, the disparity offset
+# between the two principal points, and the baseline.
+_FOCAL = 994.978
+_CX, _CY = 311.193, 254.877
+_DOFFS = 31.086
+_BASELINE_M = 0.193001
+
+
+class RealDepthSample(NamedTuple):
+    """An image with metric ground-truth depth.
+
+    Attributes:
+        image: ``(1, 3, H, W)`` float in ``[0, 1]``.
+        depth: ``(1, 1, H, W)`` metres, positive everywhere (invalid pixels filled).
+        valid: ``(1, 1, H, W)`` bool, where the depth was measured.
+        intrinsics: ``(3, 3)``.
+    """
+
+    image: Tensor
+    depth: Tensor
+    valid: Tensor
+    intrinsics: Tensor
+
+
+def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
+    """Fill pixels where ``valid`` is false by repeated averaging of filled neighbours.
+
+    A simple diffusion fill: each pass gives every unfilled pixel that touches a
+    filled one the mean of its filled 3x3 neighbours. It keeps measured pixels
+    untouched and needs no extra dependency; it is meant to give the layers a
+    positive depth everywhere, not to be an accurate inpainting.
+
+    Args:
+        depth: ``(B, 1, H, W)``; values at invalid pixels are ignored.
+        valid: ``(B, 1, H, W)`` bool; every image needs at least one valid pixel.
+
+    Returns:
+        The filled depth, same shape and dtype.
+
+    Example:
+        >>> d = torch.tensor([[[[1.0, 0.0, 3.0]]]])
+        >>> fill_invalid_depth(d, d > 0)
+        tensor([[[[1., 2., 3.]]]])
+    """
+    if valid.shape != depth.shape:
+        raise ValueError(f"valid must have the shape of depth {tuple(depth.shape)}, got {tuple(valid.shape)}")
+    if not bool(valid.flatten(1).any(dim=1).all()):
+        raise ValueError("valid must mark at least one pixel of every image")
+    known = valid.to(depth.dtype)
+    filled = torch.where(valid, depth, torch.zeros_like(depth))
+    kernel = torch.ones(1, 1, 3, 3, dtype=depth.dtype, device=depth.device)
+    while not bool((known > 0).all()):
+        total = F.conv2d(filled * known, kernel, padding=1)
+        count = F.conv2d(known, kernel, padding=1)
+        grow = (known == 0) & (count > 0)
+        filled = torch.where(grow, total / count.clamp_min(1), filled)
+        known = torch.where(grow, torch.ones_like(known), known)
+    return filled
+
+
+def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> RealDepthSample:
+    """The Middlebury 2014 motorcycle scene: left image and metric depth.
+
+    Depth is :math:`f B / (d + d_{offs})` from the ground-truth disparity ``d``;
+    pixels with infinite disparity (no measurement) are marked invalid and filled
+    with :func:`fill_invalid_depth`. ``step`` keeps every ``step``-th row and
+    column (so a pixel centre ``u`` becomes ``u / step``, and so do ``f, cx, cy``).
+
+    Args:
+        step: subsampling stride (1 keeps the 500 x 741 original).
+        dtype: floating dtype of the returned tensors.
+
+    Returns:
+        A :class:`RealDepthSample`.
+
+    Raises:
+        ImportError: if scikit-image is not installed.
+
+    Example:
+        >>> sample = middlebury_motorcycle(step=4)  # doctest: +SKIP
+        >>> sample.depth.shape  # doctest: +SKIP
+        torch.Size([1, 1, 125, 186])
+    """
+    try:
+        import skimage.data
+    except ImportError as err:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "middlebury_motorcycle needs scikit-image: pip install depthnormal[examples]"
+        ) from err
+    if not (isinstance(step, int) and step >= 1):
+        raise ValueError(f"step must be a positive int, got {step!r}")
+    left, _, disparity = skimage.data.stereo_motorcycle()
+    measured = np.isfinite(disparity)
+    depth = _FOCAL * _BASELINE_M / (np.where(measured, disparity, 0.0) + _DOFFS)
+    image = torch.from_numpy(np.ascontiguousarray(left[::step, ::step])).permute(2, 0, 1)[None]
+    depth_t = torch.from_numpy(np.ascontiguousarray(depth[::step, ::step]))[None, None].to(dtype)
+    valid = torch.from_numpy(np.ascontiguousarray(measured[::step, ::step]))[None, None]
+    intrinsics = torch.tensor(
+        [[_FOCAL / step, 0.0, _CX / step], [0.0, _FOCAL / step, _CY / step], [0.0, 0.0, 1.0]],
+        dtype=dtype,
+    )
+    return RealDepthSample(
+        image=image.to(dtype) / 255.0,
+        depth=fill_invalid_depth(depth_t, valid),
+        valid=valid,
+        intrinsics=intrinsics,
+    )
