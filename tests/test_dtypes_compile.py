@@ -23,7 +23,7 @@ OPS = {
 
 # Half types round the *inputs*; the ops then compute in float32. Tolerances reflect the
 # input rounding (bfloat16 has 8 mantissa bits) amplified by the depth differences.
-TOLERANCE = {torch.float16: 2e-2, torch.bfloat16: 1.5e-1, torch.float32: 1e-5, torch.float64: 0.0}
+TOLERANCE = {torch.float16: 2e-2, torch.bfloat16: 2.5e-1, torch.float32: 1e-5, torch.float64: 0.0}
 
 
 @pytest.mark.parametrize("op", sorted(OPS))

@@ -91,7 +91,7 @@ __all__ = ["DEFAULT_ALPHA", "DepthToNormal", "depth_to_normal"]
 
 #: Default edge-weight sharpness for images in ``[0, 1]``. See the docs page
 #: *Choosing alpha* for the measurement behind it.
-DEFAULT_ALPHA: float = 10.0
+DEFAULT_ALPHA: float = 25.5
 
 Pair = tuple[Offset, Offset]
 

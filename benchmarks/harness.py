@@ -1,0 +1,86 @@
+"""Timing and memory helpers shared by the benchmark scripts.
+
+Times are medians over repeated runs after warm-up, in the same process as the
+baseline they are compared with. Peak memory is measured in a fresh process per
+case (Linux only): glibc is told to return every block of 64 KiB or more to the
+system when freed, the case runs once to warm up, the resident-set high-water
+mark is reset through ``/proc/self/clear_refs``, and the case runs again; the
+rise of the mark over the resident set before the run is the peak of live
+memory the case adds. (Those allocator settings slow code down, which is why
+they are confined to the measuring process.)
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import torch
+
+
+def machine() -> str:
+    return (
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, Python {platform.python_version()}"
+    )
+
+
+def median_ms(fn: Callable[[], object], repeats: int = 20, warmup: int = 3) -> float:
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def _status_mb(key: str) -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(key):
+                return int(line.split()[1]) / 1024.0
+    raise KeyError(key)
+
+
+def peak_rise_mb(fn: Callable[[], object]) -> float:
+    """Inside a memory subprocess: resident-set peak that one call of ``fn`` adds (MB)."""
+    fn()  # warm-up: lazy initialisation, compilation, allocator state
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")  # reset the high-water mark VmHWM to the current resident set
+    before = _status_mb("VmRSS")
+    fn()
+    return _status_mb("VmHWM") - before
+
+
+def peak_memory_mb(module: str, argv: list[str]) -> float | None:
+    """Run ``python -m module *argv`` in a fresh process tuned for measuring; parse its MB.
+
+    ``None`` where the measurement is unsupported (not Linux).
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+    env = dict(os.environ, MALLOC_MMAP_THRESHOLD_="65536", MALLOC_TRIM_THRESHOLD_="0")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run(
+        [sys.executable, "-m", module, *argv],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=root,
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"  # noqa: E731
+    sep = "| " + " | ".join("-" * w for w in widths) + " |"
+    return "\n".join([line(header), sep, *(line(r) for r in rows)])
