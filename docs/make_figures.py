@@ -1,6 +1,6 @@
 """Draw the figures of the docs that are not produced by an example script.
 
-    python docs/make_figures.py      # writes docs/_static/conventions.png
+python docs/make_figures.py      # writes docs/_static/conventions.png
 """
 
 from __future__ import annotations
@@ -42,8 +42,12 @@ def main() -> None:
         for v in range(4):
             left.add_patch(plt.Rectangle((u - 0.5, v - 0.5), 1, 1, fill=False, lw=0.8, color="0.6"))
             left.plot(u, v, "o", color="0.25", ms=3)
-    left.annotate("", xy=(4.6, -0.9), xytext=(-0.9, -0.9), arrowprops={"arrowstyle": "->", "lw": 1.6, "color": "C3"})
-    left.annotate("", xy=(-0.9, 3.6), xytext=(-0.9, -0.9), arrowprops={"arrowstyle": "->", "lw": 1.6, "color": "C2"})
+    left.annotate(
+        "", xy=(4.6, -0.9), xytext=(-0.9, -0.9), arrowprops={"arrowstyle": "->", "lw": 1.6, "color": "C3"}
+    )
+    left.annotate(
+        "", xy=(-0.9, 3.6), xytext=(-0.9, -0.9), arrowprops={"arrowstyle": "->", "lw": 1.6, "color": "C2"}
+    )
     left.text(4.7, -0.9, "u, x (right)", va="center", color="C3")
     left.text(-0.9, 3.8, "v, y (down)", ha="center", va="top", color="C2")
     left.text(-0.75, -0.65, "z into the image", fontsize=8, color="C0")
