@@ -96,3 +96,11 @@ def test_inductor_depth_to_normal_matches_eager():
 @pytest.mark.parametrize("op", ["normal_to_depth", "plane_fit_normal"])
 def test_inductor_matches_eager_slow(op):
     _inductor_matches_eager(op)
+
+
+@pytest.mark.parametrize("op", sorted(OPS))
+def test_batched_intrinsics_agree_with_broadcast(op):
+    d, k, im = scene(torch.float64)
+    broadcast = OPS[op](d, k, im)
+    assert torch.equal(OPS[op](d, k.expand(2, 3, 3), im), broadcast)
+    assert torch.equal(OPS[op](d, k[None], im), broadcast)

@@ -10,19 +10,36 @@ from depthnormal.geometry.camera import (
 from depthnormal.geometry.normal_to_depth import NEIGHBOUR_OFFSETS, NormalToDepth, normal_to_depth
 from depthnormal.geometry.normals import DEFAULT_ALPHA, DepthToNormal, depth_to_normal
 from depthnormal.geometry.plane_fit import PlaneFitNormal, plane_fit_normal
+from depthnormal.geometry.pose import (
+    check_rigid,
+    euler_to_rotation_matrix,
+    invert_pose,
+    pose_matrix_to_vec,
+    pose_vec_to_matrix,
+    rotation_matrix_to_euler,
+)
+from depthnormal.geometry.warp import InverseWarp, inverse_warp
 
 __all__ = [
     "DEFAULT_ALPHA",
     "NEIGHBOUR_OFFSETS",
     "DepthToNormal",
+    "InverseWarp",
     "NormalToDepth",
     "PlaneFitNormal",
     "back_project",
+    "check_rigid",
     "depth_to_normal",
+    "euler_to_rotation_matrix",
     "intrinsics_parameters",
+    "inverse_warp",
+    "invert_pose",
     "normal_to_depth",
     "pixel_rays",
     "plane_fit_normal",
+    "pose_matrix_to_vec",
+    "pose_vec_to_matrix",
     "project",
+    "rotation_matrix_to_euler",
     "scale_intrinsics",
 ]

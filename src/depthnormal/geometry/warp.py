@@ -1,0 +1,182 @@
+r"""Inverse warping: synthesise the target view from a source view (paper Eq. 1).
+
+For target pixel :math:`x_t` with depth :math:`D(x_t)`,
+
+.. math:: D(x_s)\, h(x_s) = K_s\, T_{t \to s}\, D(x_t)\, K_t^{-1} h(x_t),
+
+and the warped image is the source sampled bilinearly at :math:`x_s`. Sampling
+uses ``grid_sample(align_corners=True)`` with the normalisation
+:math:`x_n = 2u / (W_s - 1) - 1`, so a point that lands on a pixel centre reads that
+pixel exactly.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from depthnormal._checks import (
+    check_choice,
+    check_intrinsics,
+    check_map,
+    check_same_device,
+    values_checked,
+)
+from depthnormal._dtype import working_dtype
+from depthnormal.geometry.camera import _rays, intrinsics_parameters
+from depthnormal.geometry.pose import check_rigid
+
+__all__ = ["InverseWarp", "inverse_warp"]
+
+PaddingMode = Literal["zeros", "border", "reflection"]
+
+#: Overshoot (pixels) beyond the outermost pixel centres still counted as inside.
+_BORDER_TOLERANCE = 1e-3
+
+
+def inverse_warp(
+    source: Tensor,
+    depth: Tensor,
+    pose: Tensor,
+    intrinsics: Tensor,
+    *,
+    source_intrinsics: Tensor | None = None,
+    padding_mode: PaddingMode = "zeros",
+    eps: float = 1e-3,
+) -> tuple[Tensor, Tensor]:
+    r"""Warp ``source`` into the target view using the target depth and the pose.
+
+    Conventions:
+        ``pose`` is ``T_target_to_source`` (maps target-camera points into the
+        source camera). Pixel centres at integers, ``align_corners=True``
+        sampling. Target pixels whose depth is not positive are allowed and
+        simply invalid.
+
+    Args:
+        source: source image ``(B, C, H_s, W_s)``.
+        depth: target depth ``(B, 1, H, W)``, finite (non-positive values mark
+            invalid pixels).
+        pose: ``T_target_to_source`` ``(B, 4, 4)``, rigid.
+        intrinsics: target camera ``(3, 3)`` or ``(B, 3, 3)``.
+        source_intrinsics: source camera, default ``intrinsics``.
+        padding_mode: ``grid_sample`` padding for samples outside the source; only
+            matters for invalid pixels' values, which are zeroed anyway.
+        eps: smallest depth in the source camera that counts as in front of it.
+
+    Returns:
+        ``(warped, valid)``: ``warped`` ``(B, C, H, W)`` in the dtype of ``source``,
+        zero where invalid; ``valid`` bool ``(B, 1, H, W)``, false exactly where the
+        target depth is not positive, the point is not in front of the source camera
+        (:math:`z_s \le \epsilon`), or it projects outside the source image
+        (:math:`u \notin [0, W_s - 1]` or :math:`v \notin [0, H_s - 1]`, with
+        :math:`10^{-3}` pixel of tolerance so that rounding never drops a point that
+        lands on a border pixel centre; such points sample the border).
+
+    Raises:
+        ValueError: on mis-shaped, non-finite or non-rigid inputs, mismatched batch
+            sizes or devices.
+        TypeError: on non-floating inputs.
+
+    Example:
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 50.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> image = torch.rand(1, 3, 12, 16)
+        >>> warped, valid = inverse_warp(image, torch.ones(1, 1, 12, 16), torch.eye(4)[None], K)
+        >>> torch.allclose(warped, image, atol=1e-6), bool(valid.all())
+        (True, True)
+    """
+    source = check_map(source, "source")
+    depth = check_map(depth, "depth", channels=1)
+    batch, _, height, width = depth.shape
+    check_same_device(source, "source", depth, "depth")
+    if source.shape[0] != batch:
+        raise ValueError(f"source must have batch size {batch} to match depth, got {tuple(source.shape)}")
+    check_choice(padding_mode, "padding_mode", ("zeros", "border", "reflection"))
+    pose = check_rigid(pose, "pose")
+    check_same_device(pose, "pose", depth, "depth")
+    if pose.dim() != 3 or pose.shape[0] != batch:
+        raise ValueError(f"pose must have shape ({batch}, 4, 4) to match depth, got {tuple(pose.shape)}")
+    k_t = check_intrinsics(intrinsics, batch, depth)
+    k_s = (
+        k_t
+        if source_intrinsics is None
+        else check_intrinsics(source_intrinsics, batch, depth, "source_intrinsics")
+    )
+    if values_checked() and not bool(torch.isfinite(depth).all()):
+        raise ValueError("depth must be finite everywhere, got NaN or inf values")
+    h_s, w_s = source.shape[-2:]
+    if h_s < 2 or w_s < 2:
+        raise ValueError(f"source must be at least 2x2 pixels, got {h_s}x{w_s}")
+
+    dtype = working_dtype(depth.dtype)
+    d = depth.to(dtype)
+    T = pose.to(dtype)
+    points = d * _rays(k_t.to(dtype), height, width)  # (B, 3, H, W)
+    moved = torch.einsum("bij,bjhw->bihw", T[:, :3, :3], points) + T[:, :3, 3].view(batch, 3, 1, 1)
+    z = moved[:, 2:3]
+    in_front = z > eps
+    z_safe = torch.where(in_front, z, torch.ones_like(z))
+    fx, fy, cx, cy = intrinsics_parameters(k_s.to(dtype))
+    u = fx * moved[:, 0:1] / z_safe + cx
+    v = fy * moved[:, 1:2] / z_safe + cy
+    # Points that land on the border pixel centres must not be lost to rounding: accept
+    # _BORDER_TOLERANCE pixels of overshoot and sample those at the border itself.
+    tol = _BORDER_TOLERANCE
+    inside = (u >= -tol) & (u <= w_s - 1 + tol) & (v >= -tol) & (v <= h_s - 1 + tol)
+    valid = (d > 0) & in_front & inside
+    # Invalid samples: finite and far outside [-1, 1]; they are zeroed below.
+    u = torch.where(valid, u.clamp(0, w_s - 1), torch.full_like(u, -2.0 * w_s))
+    v = torch.where(valid, v.clamp(0, h_s - 1), torch.full_like(v, -2.0 * h_s))
+    grid = torch.cat([2.0 * u / (w_s - 1) - 1.0, 2.0 * v / (h_s - 1) - 1.0], dim=1).permute(0, 2, 3, 1)
+    sampled = F.grid_sample(
+        source.to(dtype), grid, mode="bilinear", padding_mode=padding_mode, align_corners=True
+    )
+    warped = sampled * valid.to(dtype)
+    return warped.to(source.dtype), valid
+
+
+class InverseWarp(nn.Module):
+    """Module form of :func:`inverse_warp`.
+
+    Args:
+        padding_mode: ``"zeros"``, ``"border"`` or ``"reflection"``.
+        eps: smallest source-camera depth counted as in front.
+
+    Example:
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 50.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> warped, valid = InverseWarp()(torch.rand(2, 3, 12, 16), torch.ones(2, 1, 12, 16),
+        ...                               torch.eye(4).expand(2, 4, 4), K)
+        >>> warped.shape, valid.shape
+        (torch.Size([2, 3, 12, 16]), torch.Size([2, 1, 12, 16]))
+    """
+
+    def __init__(self, padding_mode: PaddingMode = "zeros", eps: float = 1e-3) -> None:
+        super().__init__()
+        check_choice(padding_mode, "padding_mode", ("zeros", "border", "reflection"))
+        self.padding_mode = padding_mode
+        self.eps = eps
+
+    def forward(
+        self,
+        source: Tensor,
+        depth: Tensor,
+        pose: Tensor,
+        intrinsics: Tensor,
+        source_intrinsics: Tensor | None = None,
+    ) -> tuple[Tensor, Tensor]:
+        """``(warped, valid)``; see :func:`inverse_warp`."""
+        return inverse_warp(
+            source,
+            depth,
+            pose,
+            intrinsics,
+            source_intrinsics=source_intrinsics,
+            padding_mode=self.padding_mode,
+            eps=self.eps,
+        )
+
+    def extra_repr(self) -> str:
+        """The options, for ``repr``."""
+        return f"padding_mode={self.padding_mode!r}, eps={self.eps}"
