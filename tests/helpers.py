@@ -103,3 +103,22 @@ def motorcycle(step: int = 2):
     from depthnormal.samples import middlebury_motorcycle
 
     return middlebury_motorcycle(step=step)
+
+
+def textured_plane_view(
+    world_to_camera: Tensor, K: Tensor, height: int, width: int, normal=None, offset=-5.0
+):
+    """Render a plane {n . X = offset} (world = reference camera frame) with a smooth texture
+    fixed to it, seen by a camera with the given world-to-camera transform.
+
+    Returns (image (1, 1, H, W) in [0.25, 0.75], camera z-depth (1, 1, H, W)).
+    """
+    n = unit([0.1, -0.2, -1.0]) if normal is None else normal
+    r = rays(K, height, width)
+    R, t = world_to_camera[:3, :3], world_to_camera[:3, 3]
+    direction = torch.einsum("ji,jhw->ihw", R, r)  # ray directions in the world frame
+    origin = -(R.T @ t)
+    s = (offset - n @ origin) / torch.einsum("c,chw->hw", n, direction)
+    X = origin.view(3, 1, 1) + s * direction
+    texture = 0.5 + 0.25 * torch.sin(1.3 * X[0] + 0.4 * X[1]) * torch.cos(1.1 * X[1])
+    return texture[None, None], s[None, None]  # ray z = 1: the ray parameter is the camera z

@@ -1,6 +1,6 @@
 import pytest
 import torch
-from helpers import intrinsics, plane_depth, rays, unit
+from helpers import intrinsics, plane_depth, rays, textured_plane_view, unit
 from kornia.geometry.depth import warp_frame_depth
 from torch.autograd import gradcheck
 
@@ -63,21 +63,9 @@ def test_textured_plane_reproduces_the_target_view():
         torch.tensor([[0.2, 0.05, -0.3, 0.01, 0.03, -0.02]], dtype=torch.float64), "euler"
     )
 
-    def render(T_world_to_cam, h=48, w=64):
-        Kr = intrinsics(70.0, 70.0, (w - 1) / 2, (h - 1) / 2)
-        r = rays(Kr, h, w)
-        R, t = T_world_to_cam[:3, :3], T_world_to_cam[:3, 3]
-        # Plane in world = target frame; ray in camera -> world: X = R^T (s r - t).
-        d_w = torch.einsum("ji,jhw->ihw", R, r)
-        o_w = -(R.T @ t)
-        s = (offset - n @ o_w) / torch.einsum("c,chw->hw", n, d_w)
-        X = o_w.view(3, 1, 1) + s * d_w
-        texture = 0.5 + 0.25 * torch.sin(1.3 * X[0] + 0.4 * X[1]) * torch.cos(1.1 * X[1])
-        depth_cam = s  # ray z = 1, so the parameter is the camera z
-        return texture[None, None], depth_cam[None, None], Kr
-
-    target, depth_t, Kr = render(torch.eye(4, dtype=torch.float64))
-    source, _, _ = render(pose[0])
+    Kr = intrinsics(70.0, 70.0, 31.5, 23.5)
+    target, depth_t = textured_plane_view(torch.eye(4, dtype=torch.float64), Kr, 48, 64, n, offset)
+    source, _ = textured_plane_view(pose[0], Kr, 48, 64, n, offset)
     warped, valid = inverse_warp(source, depth_t, pose, Kr)
     err = (warped - target).abs()[valid]
     assert float(valid.double().mean()) > 0.7

@@ -1,0 +1,113 @@
+"""Speed of inverse warping and of the full 4-scale objective against its Eq. 7 baseline.
+
+Usage::
+
+    python -m benchmarks.bench_objective              # B=4, 128x416, 2 sources, 4 scales
+    python -m benchmarks.bench_objective --no-compile
+
+Prints median forward and forward+backward times (ms) of ``inverse_warp`` and of
+``DepthNormalLoss`` with the d-n layers on (Eq. 9, the paper's full model) and off
+(Eq. 7, the Zhou et al. baseline), eager and under ``torch.compile``, all in one
+process, and the ratio full / baseline. Gradients flow to the depths, the pose
+vectors and the explainability logits, as in training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import torch
+
+from benchmarks.harness import machine, markdown_table, median_ms
+from depthnormal import inverse_warp, pose_vec_to_matrix
+from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
+
+
+def make_inputs(batch: int, height: int, width: int, scales: int, sources: int, seed: int = 0):
+    g = torch.Generator().manual_seed(seed)
+    target = torch.rand(batch, 3, height, width, generator=g)
+    src = torch.rand(batch, sources, 3, height, width, generator=g)
+    depths = [
+        1.0 + 9.0 * torch.rand(batch, 1, height // 2**s, width // 2**s, generator=g) for s in range(scales)
+    ]
+    vec = 0.01 * torch.randn(batch, sources, 6, generator=g)
+    logits = [torch.randn(batch, sources, height // 2**s, width // 2**s, generator=g) for s in range(scales)]
+    K = torch.tensor(
+        [[0.58 * width, 0.0, width / 2 - 0.5], [0.0, 1.92 * height, height / 2 - 0.5], [0, 0, 1.0]]
+    )
+    return target, src, depths, vec, logits, K
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--batch", type=int, default=4)
+    parser.add_argument("--height", type=int, default=128)
+    parser.add_argument("--width", type=int, default=416)
+    parser.add_argument("--scales", type=int, default=4)
+    parser.add_argument("--sources", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--no-compile", action="store_true")
+    args = parser.parse_args(argv)
+
+    target, src, depths, vec, logits, K = make_inputs(
+        args.batch, args.height, args.width, args.scales, args.sources
+    )
+    leaves = [*depths, vec, *logits]
+
+    def objective(config: ObjectiveConfig):
+        loss = DepthNormalLoss(config)
+
+        def run(*xs):
+            ds, v, ls = xs[: args.scales], xs[args.scales], xs[args.scales + 1 :]
+            total, _ = loss(target, src, list(ds), pose_vec_to_matrix(v, "euler"), K, list(ls))
+            return total
+
+        return run
+
+    def warp(d, v):
+        warped, _ = inverse_warp(src[:, 0], d, pose_vec_to_matrix(v[:, 0], "euler"), K)
+        return warped
+
+    cases = {
+        "inverse_warp (1 source, full scale)": (warp, [depths[0], vec]),
+        "objective, Eq. 7 baseline (no d-n)": (objective(ObjectiveConfig(depth_normal=False)), leaves),
+        "objective, Eq. 9 full model": (objective(ObjectiveConfig()), leaves),
+    }
+    modes = ["eager"] if args.no_compile else ["eager", "compiled"]
+    rows, times = [], {}
+    for mode in modes:
+        for name, (fn, inputs) in cases.items():
+            f = torch.compile(fn, fullgraph=True, dynamic=False) if mode == "compiled" else fn
+            grads = [x.detach().clone().requires_grad_(True) for x in inputs]
+
+            def forward(f=f, xs=inputs):
+                with torch.no_grad():
+                    f(*xs)
+
+            def forward_backward(f=f, xs=grads):
+                for x in xs:
+                    x.grad = None
+                out = f(*xs)
+                out.backward(torch.ones_like(out))
+
+            times[(mode, name)] = (
+                median_ms(forward, args.repeats),
+                median_ms(forward_backward, args.repeats),
+            )
+            print(f"  {mode:8s} {name:40s} {times[(mode, name)]}", file=sys.stderr, flush=True)
+    for (mode, name), (fwd, fb) in times.items():
+        base = times[(mode, "objective, Eq. 7 baseline (no d-n)")][1]
+        ratio = f"{fb / base:.2f}" if name.startswith("objective") else ""
+        rows.append([mode, name, f"{fwd:.1f}", f"{fb:.1f}", ratio])
+    print(
+        f"B={args.batch}, {args.height}x{args.width}, {args.sources} sources, {args.scales} scales, "
+        f"float32, CPU ({machine()})\n"
+    )
+    print(markdown_table(["mode", "case", "fwd ms", "fwd+bwd ms", "fwd+bwd / baseline"], rows))
+
+
+if __name__ == "__main__":
+    main()

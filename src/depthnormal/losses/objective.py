@@ -1,0 +1,248 @@
+r"""The paper's multi-scale training objective (Eq. 7 and Eq. 9) with its ablations.
+
+Per scale :math:`l` (depth :math:`D_l`, images and intrinsics resized to its
+resolution) and source view :math:`s`:
+
+* Eq. 7, the photometric objective of Zhou et al. (2017):
+  :math:`\mathcal{L}_o = \sum_l \{\mathcal{L}_{vs}(D_l) + \lambda_s \mathcal{L}_s(D_l, 2)
+  + \lambda_m \mathcal{L}_m(M_l)\}`.
+* Eq. 9, the full objective: the normals :math:`N_l = \mathrm{d2n}(D_l)` and the
+  regularised depth :math:`D_{nl} = \mathrm{n2d}(D_l, N_l)` replace :math:`D_l` in
+  :math:`\mathcal{L}_o` (warping and smoothness), and
+  :math:`\sum_l \{\lambda_g \mathcal{L}_g(D_{nl}) + \lambda_n \mathcal{L}_s(N_l, 1)\}` is
+  added.
+
+One switch per row of the paper's Table 1:
+
+=============================  ========================================================
+Table 1 row                    switch
+=============================  ========================================================
+Ours (no d-n)                  ``depth_normal=False``: Eq. 7 alone, the Zhou et al.
+                               baseline (no d-n layers, gradient or normal terms)
+Ours (smooth no gradient)      ``smoothness_alpha=0``: no image edges in the depth and
+                               normal smoothness terms
+Ours (no img grad for d-n)     ``layer_alpha=0``: uniform weights inside the layers
+Ours (no normal smooth)        ``normal_smoothness=False``: :math:`\lambda_n = 0`
+=============================  ========================================================
+
+Choices the paper leaves open, following SfMLearner and the authors' code:
+smoothness acts on disparity :math:`1 / D` (``smooth_disparity``) and its weight
+halves at each coarser scale (``scale_decay``); images are resized to each scale
+with area averaging (``align_corners=False`` semantics, matched by
+:func:`~depthnormal.geometry.scale_intrinsics`); photometric and gradient terms
+count only pixels that :func:`~depthnormal.geometry.inverse_warp` marks valid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from depthnormal._checks import check_alpha, check_map, check_tensor
+from depthnormal.geometry.camera import scale_intrinsics
+from depthnormal.geometry.normal_to_depth import normal_to_depth
+from depthnormal.geometry.normals import DEFAULT_ALPHA, depth_to_normal
+from depthnormal.geometry.warp import inverse_warp
+from depthnormal.losses.explainability import explainability_loss
+from depthnormal.losses.gradient import gradient_matching_loss
+from depthnormal.losses.photometric import photometric_loss
+from depthnormal.losses.smoothness import DEFAULT_SMOOTHNESS_ALPHA, smoothness_loss
+
+__all__ = ["TERMS", "DepthNormalLoss", "ObjectiveConfig"]
+
+#: Names of the weighted terms returned with the total.
+TERMS = ("photometric", "smoothness", "explainability", "gradient", "normal_smoothness")
+
+
+@dataclass(frozen=True)
+class ObjectiveConfig:
+    r"""Weights and switches of :class:`DepthNormalLoss`.
+
+    Attributes:
+        depth_normal: use the d-n layers and the Eq. 9 terms; False is Eq. 7 alone.
+        smoothness_alpha: image-edge sharpness of the smoothness terms (0: no edges).
+        layer_alpha: edge-weight sharpness inside the d-n layers (0: uniform).
+        normal_smoothness: include :math:`\lambda_n \mathcal{L}_s(N, 1)`.
+        smoothness_weight: :math:`\lambda_s` (SfMLearner: 0.5).
+        explainability_weight: :math:`\lambda_m` (Zhou et al.: 0.2); used when masks
+            are given.
+        normal_weight: :math:`\lambda_n` (paper: 1).
+        gradient_weight: :math:`\lambda_g`; None means :math:`\lambda_s` (paper).
+        smoothness_order: order of the depth smoothness (paper: 2).
+        smooth_disparity: smooth :math:`1 / D` rather than :math:`D`.
+        scale_decay: divide :math:`\lambda_s` by :math:`2^l` at scale :math:`l`.
+        ssim_weight: SSIM share of the photometric term (0: the paper's L1).
+        neighbours: 8 or 4, for both layers.
+        max_ratio: normal-to-depth candidate ratio bound.
+    """
+
+    depth_normal: bool = True
+    smoothness_alpha: float = DEFAULT_SMOOTHNESS_ALPHA
+    layer_alpha: float = DEFAULT_ALPHA
+    normal_smoothness: bool = True
+    smoothness_weight: float = 0.5
+    explainability_weight: float = 0.2
+    normal_weight: float = 1.0
+    gradient_weight: float | None = None
+    smoothness_order: int = 2
+    smooth_disparity: bool = True
+    scale_decay: bool = True
+    ssim_weight: float = 0.0
+    neighbours: int = 8
+    max_ratio: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_alpha(self.smoothness_alpha, "smoothness_alpha")
+        check_alpha(self.layer_alpha, "layer_alpha")
+        for name in ("smoothness_weight", "explainability_weight", "normal_weight"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.gradient_weight is not None and self.gradient_weight < 0:
+            raise ValueError(f"gradient_weight must be >= 0 or None, got {self.gradient_weight}")
+        if self.smoothness_order not in (1, 2):
+            raise ValueError(f"smoothness_order must be 1 or 2, got {self.smoothness_order}")
+        if self.neighbours not in (4, 8):
+            raise ValueError(f"neighbours must be 4 or 8, got {self.neighbours}")
+
+    @property
+    def lambda_g(self) -> float:
+        """The gradient-matching weight in effect."""
+        return self.smoothness_weight if self.gradient_weight is None else self.gradient_weight
+
+    def to_dict(self) -> dict[str, object]:
+        """The configuration as a plain dict (for logs and checkpoints)."""
+        return asdict(self)
+
+
+def _resize(x: Tensor, size: tuple[int, int]) -> Tensor:
+    return x if tuple(x.shape[-2:]) == size else F.interpolate(x, size=size, mode="area")
+
+
+class DepthNormalLoss(nn.Module):
+    r"""The multi-scale objective of Eq. 9 (or Eq. 7), returning named terms.
+
+    Args:
+        config: weights and switches; the defaults are the paper's full model.
+
+    Shape:
+        - target: ``(B, 3, H, W)`` in ``[0, 1]``.
+        - sources: ``(B, S, 3, H, W)``.
+        - depths: a sequence of ``L`` depth maps ``(B, 1, H_l, W_l)``, finest first,
+          positive (e.g. DispNet's ``1 / (10 sigmoid + 0.01)``).
+        - poses: ``T_target_to_source`` ``(B, S, 4, 4)``.
+        - intrinsics: ``(3, 3)`` or ``(B, 3, 3)`` at the full ``H x W``.
+        - explainability_logits: None, or a sequence of ``L`` maps ``(B, S, H_l, W_l)``;
+          the masks are their sigmoid.
+
+    Returns:
+        ``(total, terms)``: the scalar loss and a dict with the weighted contribution
+        of each term in :data:`TERMS` (summed over scales and sources; zero when the
+        term is switched off), whose sum is ``total``.
+
+    Example:
+        >>> loss = DepthNormalLoss()
+        >>> K = torch.tensor([[40.0, 0.0, 15.5], [0.0, 40.0, 7.5], [0.0, 0.0, 1.0]])
+        >>> target, sources = torch.rand(1, 3, 16, 32), torch.rand(1, 2, 3, 16, 32)
+        >>> depths = [torch.full((1, 1, 16 // 2**l, 32 // 2**l), 5.0) for l in range(2)]
+        >>> poses = torch.eye(4).expand(1, 2, 4, 4)
+        >>> total, terms = loss(target, sources, depths, poses, K)
+        >>> sorted(terms) == sorted(TERMS), bool(torch.isclose(total, sum(terms.values())))
+        (True, True)
+    """
+
+    def __init__(self, config: ObjectiveConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or ObjectiveConfig()
+
+    def forward(
+        self,
+        target: Tensor,
+        sources: Tensor,
+        depths: Sequence[Tensor],
+        poses: Tensor,
+        intrinsics: Tensor,
+        explainability_logits: Sequence[Tensor] | None = None,
+    ) -> tuple[Tensor, dict[str, Tensor]]:
+        """See the class documentation."""
+        cfg = self.config
+        check_map(target, "target", channels=3)
+        sources = check_tensor(sources, "sources")
+        b, _, h, w = target.shape
+        if sources.dim() != 5 or sources.shape[0] != b or sources.shape[2:] != target.shape[1:]:
+            raise ValueError(f"sources must have shape ({b}, S, 3, {h}, {w}), got {tuple(sources.shape)}")
+        n_src = sources.shape[1]
+        poses = check_tensor(poses, "poses")
+        if poses.shape != (b, n_src, 4, 4):
+            raise ValueError(f"poses must have shape ({b}, {n_src}, 4, 4), got {tuple(poses.shape)}")
+        if len(depths) == 0:
+            raise ValueError("depths must hold at least one scale")
+        if explainability_logits is not None and len(explainability_logits) != len(depths):
+            raise ValueError(
+                f"explainability_logits must have one map per scale ({len(depths)}), "
+                f"got {len(explainability_logits)}"
+            )
+
+        zero = target.new_zeros(())
+        terms = {name: zero for name in TERMS}
+        for level, depth in enumerate(depths):
+            check_map(depth, f"depths[{level}]", channels=1)
+            size = (depth.shape[-2], depth.shape[-1])
+            if depth.shape[0] != b:
+                raise ValueError(f"depths[{level}] must have batch size {b}, got {tuple(depth.shape)}")
+            image = _resize(target, size)
+            k = scale_intrinsics(intrinsics, (h / size[0], w / size[1]))
+            if cfg.depth_normal:
+                normals = depth_to_normal(depth, k, image, alpha=cfg.layer_alpha, neighbours=cfg.neighbours)
+                warp_depth = normal_to_depth(
+                    depth,
+                    normals,
+                    k,
+                    image,
+                    alpha=cfg.layer_alpha,
+                    neighbours=cfg.neighbours,
+                    max_ratio=cfg.max_ratio,
+                )
+            else:
+                normals, warp_depth = None, depth
+            masks = None
+            if explainability_logits is not None:
+                logits = explainability_logits[level]
+                if logits.shape != (b, n_src, *size):
+                    expected = (b, n_src, *size)
+                    raise ValueError(
+                        f"explainability_logits[{level}] must have shape {expected}, "
+                        f"got {tuple(logits.shape)}"
+                    )
+                masks = torch.sigmoid(logits)
+                terms["explainability"] = terms["explainability"] + cfg.explainability_weight * (
+                    explainability_loss(logits, from_logits=True)
+                )
+            for s in range(n_src):
+                source = _resize(sources[:, s], size)
+                warped, valid = inverse_warp(source, warp_depth, poses[:, s], k)
+                weight = None if masks is None else masks[:, s : s + 1]
+                terms["photometric"] = terms["photometric"] + photometric_loss(
+                    warped, image, weight=weight, valid=valid, ssim_weight=cfg.ssim_weight
+                )
+                if cfg.depth_normal and cfg.lambda_g > 0:
+                    terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient_matching_loss(
+                        warped, image, weight=weight, valid=valid
+                    )
+            decay = 2.0**level if cfg.scale_decay else 1.0
+            smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
+            terms["smoothness"] = terms["smoothness"] + (cfg.smoothness_weight / decay) * smoothness_loss(
+                smoothed, image, order=cfg.smoothness_order, alpha=cfg.smoothness_alpha
+            )
+            if normals is not None and cfg.normal_smoothness and cfg.normal_weight > 0:
+                normal_term = smoothness_loss(normals, image, order=1, alpha=cfg.smoothness_alpha)
+                terms["normal_smoothness"] = terms["normal_smoothness"] + cfg.normal_weight * normal_term
+        total = sum(terms.values(), zero)
+        return total, terms
+
+    def extra_repr(self) -> str:
+        """The configuration, for ``repr``."""
+        return ", ".join(f"{k}={v}" for k, v in self.config.to_dict().items())

@@ -1,0 +1,19 @@
+"""Evaluation metrics: KITTI-protocol depth metrics and surface-normal angular errors."""
+
+from depthnormal.metrics.depth import DEPTH_METRICS, crop_mask, depth_metrics
+from depthnormal.metrics.normal import (
+    NORMAL_METRICS,
+    angular_errors,
+    normal_metrics,
+    normal_metrics_from_errors,
+)
+
+__all__ = [
+    "DEPTH_METRICS",
+    "NORMAL_METRICS",
+    "angular_errors",
+    "crop_mask",
+    "depth_metrics",
+    "normal_metrics",
+    "normal_metrics_from_errors",
+]

@@ -1,0 +1,1 @@
+"""The paper's training pipeline: models, data, training, evaluation, command line."""
