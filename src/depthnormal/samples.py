@@ -27,11 +27,9 @@ _BASELINE_M = 0.193001
 class RealDepthSample(NamedTuple):
     """An image with metric ground-truth depth.
 
-    Attributes:
-        image: ``(1, 3, H, W)`` float in ``[0, 1]``.
-        depth: ``(1, 1, H, W)`` metres, positive everywhere (invalid pixels filled).
-        valid: ``(1, 1, H, W)`` bool, where the depth was measured.
-        intrinsics: ``(3, 3)``.
+    Fields: ``image`` ``(1, 3, H, W)`` float in ``[0, 1]``; ``depth`` ``(1, 1, H, W)``
+    in metres, positive everywhere (invalid pixels filled); ``valid`` ``(1, 1, H, W)``
+    bool, where the depth was measured; ``intrinsics`` ``(3, 3)``.
     """
 
     image: Tensor
