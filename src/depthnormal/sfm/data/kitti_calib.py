@@ -1,0 +1,306 @@
+r"""KITTI raw calibration files, Velodyne scans, and projection of scans to sparse depth.
+
+File formats (KITTI raw, per date folder):
+
+* ``calib_cam_to_cam.txt``: lines ``key: v1 v2 ...`` with, per camera ``xx``, ``S_xx``,
+  ``K_xx``, ``D_xx``, ``R_xx``, ``T_xx``, ``S_rect_xx`` (width height), ``R_rect_xx``
+  (3x3) and ``P_rect_xx`` (3x4, row-major), plus ``calib_time`` and ``corner_dist``;
+* ``calib_velo_to_cam.txt``: ``R:`` (9 values, row-major) and ``T:`` (3 values), the
+  rigid transform from the Velodyne frame (x forward, y left, z up) into the
+  unrectified camera-0 frame;
+* ``velodyne_points/data/*.bin``: float32 ``N x 4`` rows ``x, y, z, reflectance``.
+
+**Projection** (the Eigen-split ground truth of Eigen et al. 2014, as exported by the
+SfMLearner / Monodepth evaluation tools): a Velodyne point :math:`X` maps to
+:math:`p = P_{rect,c}\, R_{rect,00}\, [R \mid T]\, [X; 1]`; the pixel is
+:math:`(p_0 / p_2, p_1 / p_2)` and the depth is the third homogeneous coordinate
+:math:`p_2` (the z of the rectified camera 0, which equals camera ``c``'s z when
+``P_rect[2, 3] = 0``). :func:`project_velodyne` drops points with :math:`p_2 \le 0`
+and points outside the image, rounds to the nearest pixel centre (pixel centres at
+integers, the library's convention) and keeps the nearest point where several land on
+one pixel. ``legacy=True`` instead reproduces the public export scripts exactly:
+points with Velodyne ``x < 0`` are dropped first, the pixel index is
+``round(u) - 1`` (their comment: "to get the exact same value as KITTI matlab code"),
+and negative depths are zeroed at the end. The next stage's Eigen-split evaluation
+chooses which one to use and says why; fixtures written by
+:mod:`depthnormal.sfm.data.writers` round-trip exactly with the default.
+
+Arrays here are numpy (file data); :func:`project_velodyne` also accepts tensors.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+__all__ = [
+    "KittiCalibration",
+    "format_calib_value",
+    "project_velodyne",
+    "read_calib_file",
+    "read_kitti_calibration",
+    "read_velodyne",
+    "velodyne_to_image",
+    "write_calib_file",
+    "write_velodyne",
+]
+
+
+def read_calib_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    r"""Parse a KITTI calibration text file into ``{key: float64 array}``.
+
+    Lines are ``key: values``; entries whose values are not all numbers (such as
+    ``calib_time``) are skipped.
+
+    Args:
+        path: the file.
+
+    Returns:
+        Flat float64 arrays per key (reshape them yourself, e.g. ``P_rect_02`` to 3x4).
+
+    Raises:
+        FileNotFoundError: if the file does not exist.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     f = pathlib.Path(d) / "calib.txt"
+        ...     _ = f.write_text("calib_time: 09-Jan-2012 13:57:47\nT: 1.0 -2.5e-01 3\n")
+        ...     read_calib_file(f)
+        {'T': array([ 1.  , -0.25,  3.  ])}
+    """
+    out: dict[str, np.ndarray] = {}
+    for line in Path(path).read_text().splitlines():
+        if ":" not in line:
+            continue
+        key, _, rest = line.partition(":")
+        try:
+            out[key.strip()] = np.array([float(v) for v in rest.split()], dtype=np.float64)
+        except ValueError:
+            continue
+    return out
+
+
+def format_calib_value(values: np.ndarray | float) -> str:
+    """Format numbers as KITTI does: ``%e`` with six decimals, space-separated.
+
+    Args:
+        values: numbers (any shape; flattened row-major).
+
+    Returns:
+        The text after ``key:``.
+
+    Example:
+        >>> format_calib_value([721.5377, 0.0])
+        '7.215377e+02 0.000000e+00'
+    """
+    return " ".join(f"{v:.6e}" for v in np.asarray(values, dtype=np.float64).ravel())
+
+
+def write_calib_file(path: str | os.PathLike, entries: Mapping[str, np.ndarray | float | str]) -> None:
+    r"""Write ``key: values`` lines (strings verbatim, numbers by :func:`format_calib_value`).
+
+    Args:
+        path: the file.
+        entries: keys in writing order.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     write_calib_file(pathlib.Path(d) / "c.txt", {"T": [0.5, 0.0, 0.0]})
+        ...     (pathlib.Path(d) / "c.txt").read_text()
+        'T: 5.000000e-01 0.000000e+00 0.000000e+00\n'
+    """
+    lines = [f"{k}: {v if isinstance(v, str) else format_calib_value(v)}" for k, v in entries.items()]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+@dataclass(frozen=True)
+class KittiCalibration:
+    """The calibration of one KITTI camera and the Velodyne.
+
+    Attributes:
+        P_rect: ``(3, 4)`` rectified projection of the camera (``P_rect_0c``).
+        R_rect: ``(3, 3)`` rectifying rotation of camera 0 (``R_rect_00``).
+        velo_to_cam: ``(4, 4)`` Velodyne to (unrectified) camera 0.
+        image_size: ``(H, W)`` of the rectified images (``S_rect_0c``).
+    """
+
+    P_rect: np.ndarray
+    R_rect: np.ndarray
+    velo_to_cam: np.ndarray
+    image_size: tuple[int, int]
+
+    @property
+    def intrinsics(self) -> np.ndarray:
+        """``(3, 3)`` pinhole matrix, the left 3x3 block of ``P_rect``."""
+        return self.P_rect[:, :3].copy()
+
+
+def read_kitti_calibration(calib_dir: str | os.PathLike, camera: int = 2) -> KittiCalibration:
+    """Read ``calib_cam_to_cam.txt`` and ``calib_velo_to_cam.txt`` of a date folder.
+
+    Args:
+        calib_dir: the folder holding both files (e.g. ``<root>/2011_09_26``).
+        camera: camera index 0-3 (2 is the left colour camera).
+
+    Returns:
+        The calibration.
+
+    Raises:
+        FileNotFoundError: if a file is missing.
+        KeyError: if a needed entry is missing.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     P = np.array([[100.0, 0, 50, 6], [0, 100, 20, 0], [0, 0, 1, 0]])
+        ...     write_calib_file(pathlib.Path(d) / "calib_cam_to_cam.txt",
+        ...                      {"S_rect_02": [104, 32], "R_rect_00": np.eye(3), "P_rect_02": P})
+        ...     write_calib_file(pathlib.Path(d) / "calib_velo_to_cam.txt", {"R": np.eye(3), "T": [0, 0, 0]})
+        ...     read_kitti_calibration(d).image_size
+        (32, 104)
+    """
+    calib_dir = Path(calib_dir)
+    cam = read_calib_file(calib_dir / "calib_cam_to_cam.txt")
+    velo = read_calib_file(calib_dir / "calib_velo_to_cam.txt")
+    velo_to_cam = np.eye(4)
+    velo_to_cam[:3, :3] = velo["R"].reshape(3, 3)
+    velo_to_cam[:3, 3] = velo["T"]
+    width, height = cam[f"S_rect_{camera:02d}"]
+    return KittiCalibration(
+        P_rect=cam[f"P_rect_{camera:02d}"].reshape(3, 4),
+        R_rect=cam["R_rect_00"].reshape(3, 3),
+        velo_to_cam=velo_to_cam,
+        image_size=(round(height), round(width)),
+    )
+
+
+def velodyne_to_image(calibration: KittiCalibration) -> np.ndarray:
+    r"""The ``(3, 4)`` matrix :math:`P_{rect} R_{rect,00} [R \mid T]` from Velodyne to pixels.
+
+    Args:
+        calibration: from :func:`read_kitti_calibration`.
+
+    Returns:
+        ``(3, 4)`` float64.
+
+    Example:
+        >>> c = KittiCalibration(np.hstack([np.eye(3), np.zeros((3, 1))]), np.eye(3), np.eye(4), (2, 2))
+        >>> velodyne_to_image(c).shape
+        (3, 4)
+    """
+    R_rect = np.eye(4)
+    R_rect[:3, :3] = calibration.R_rect
+    return calibration.P_rect @ R_rect @ calibration.velo_to_cam
+
+
+def read_velodyne(path: str | os.PathLike) -> np.ndarray:
+    """Read a KITTI ``.bin`` scan as ``(N, 4)`` float32 ``x, y, z, reflectance``.
+
+    Args:
+        path: the file.
+
+    Returns:
+        The points.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     write_velodyne(pathlib.Path(d) / "0.bin", np.ones((2, 4)))
+        ...     read_velodyne(pathlib.Path(d) / "0.bin").shape
+        (2, 4)
+    """
+    return np.fromfile(os.fspath(path), dtype=np.float32).reshape(-1, 4)
+
+
+def write_velodyne(path: str | os.PathLike, points: np.ndarray) -> None:
+    """Write ``(N, 4)`` points as float32 ``x, y, z, reflectance`` rows (KITTI ``.bin``).
+
+    Args:
+        path: the file.
+        points: ``(N, 4)``.
+
+    Raises:
+        ValueError: if ``points`` is not ``(N, 4)``.
+
+    Example:
+        >>> import tempfile, pathlib, os
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     write_velodyne(pathlib.Path(d) / "0.bin", np.zeros((3, 4)))
+        ...     os.path.getsize(pathlib.Path(d) / "0.bin")
+        48
+    """
+    points = np.asarray(points)
+    if points.ndim != 2 or points.shape[1] != 4:
+        raise ValueError(f"points must have shape (N, 4), got {points.shape}")
+    np.ascontiguousarray(points, dtype=np.float32).tofile(os.fspath(path))
+
+
+def project_velodyne(
+    points: np.ndarray | torch.Tensor,
+    velo_to_image: np.ndarray,
+    height: int,
+    width: int,
+    *,
+    legacy: bool = False,
+) -> np.ndarray:
+    """Sparse depth map from Velodyne points (see the module notes for the rules).
+
+    Args:
+        points: ``(N, 3)`` or ``(N, 4)`` Velodyne-frame points (a 4th column is ignored).
+        velo_to_image: ``(3, 4)`` from :func:`velodyne_to_image`.
+        height: image height.
+        width: image width.
+        legacy: reproduce the public Eigen-split export scripts (drop Velodyne ``x < 0``,
+            pixel ``round(u) - 1``, zero negative depths) instead of the default rules.
+
+    Returns:
+        ``(H, W)`` float64 depth, 0 where no point landed.
+
+    Raises:
+        ValueError: on mis-shaped inputs.
+
+    Example:
+        >>> P = np.array([[10.0, 0, 2, 0], [0, 10, 1, 0], [0, 0, 1, 0]])  # camera = Velodyne frame
+        >>> pts = np.array([[0.0, 0.0, 2.0], [0.1, 0.0, 1.0], [0.0, 0.0, 4.0], [0.0, 0.0, -1.0]])
+        >>> project_velodyne(pts, P, 3, 4)
+        array([[0., 0., 0., 0.],
+               [0., 0., 2., 1.],
+               [0., 0., 0., 0.]])
+    """
+    if isinstance(points, torch.Tensor):
+        points = points.detach().cpu().numpy()
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] not in (3, 4):
+        raise ValueError(f"points must have shape (N, 3) or (N, 4), got {pts.shape}")
+    P = np.asarray(velo_to_image, dtype=np.float64)
+    if P.shape != (3, 4):
+        raise ValueError(f"velo_to_image must have shape (3, 4), got {P.shape}")
+    pts = pts[:, :3]
+    if legacy:
+        pts = pts[pts[:, 0] >= 0]
+    proj = pts @ P[:, :3].T + P[:, 3]
+    z = proj[:, 2]
+    if not legacy:
+        keep = z > 0
+        proj, z = proj[keep], z[keep]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u, v = proj[:, 0] / z, proj[:, 1] / z
+    if legacy:
+        ui, vi = np.round(u) - 1, np.round(v) - 1
+    else:
+        ui, vi = np.floor(u + 0.5), np.floor(v + 0.5)
+    inside = np.isfinite(ui) & np.isfinite(vi) & (ui >= 0) & (vi >= 0) & (ui < width) & (vi < height)
+    ui, vi, z = ui[inside].astype(np.int64), vi[inside].astype(np.int64), z[inside]
+    depth = np.full((height, width), np.inf)
+    np.minimum.at(depth, (vi, ui), z)
+    depth[~np.isfinite(depth)] = 0.0
+    if legacy:
+        depth[depth < 0] = 0.0
+    return depth
