@@ -1,0 +1,146 @@
+"""The ``depthnormal`` command line.
+
+Subcommands (more, such as ``train``, ``evaluate`` and ``prepare-kitti``, register the
+same way: a function that adds a parser and one that runs it):
+
+* ``render`` -- render a synthetic sequence and write a preview panel and the raw arrays::
+
+      depthnormal render --family street --frames 6 --out DIR
+
+  writes ``DIR/panel.png`` (one row per frame: image, inverse depth, normals) and
+  ``DIR/sequence.npz`` with ``images (T, 3, H, W)``, ``depth (T, 1, H, W)``,
+  ``normals (T, 3, H, W)``, ``labels (T, 1, H, W)``, ``planar (T, 1, H, W)``,
+  ``world_to_camera (T, 4, 4)``, ``intrinsics (3, 3)``, ``family`` and ``seed``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+__all__ = ["build_parser", "main"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
+def _add_render(subparsers: argparse._SubParsersAction) -> None:
+    from depthnormal.sfm.data.scenes import FAMILIES
+
+    p = subparsers.add_parser(
+        "render",
+        help="render a synthetic sequence: preview panel and raw arrays",
+        description="Render a synthetic sequence with exact depth, normals and poses.",
+    )
+    p.add_argument("--family", choices=FAMILIES, default="street", help="scene family (default: street)")
+    p.add_argument("--frames", type=_positive_int, default=6, help="number of frames (default: 6)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="scene seed (default: 0)")
+    p.add_argument("--height", type=_positive_int, default=128, help="image height (default: 128)")
+    p.add_argument("--width", type=_positive_int, default=416, help="image width (default: 416)")
+    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.set_defaults(run=_run_render)
+
+
+def _run_render(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.data.synthetic import render_sequence
+    from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
+
+    seq = render_sequence(args.family, args.seed, args.frames, args.height, args.width)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    # One colour scale of inverse depth for the whole sequence.
+    inverse = 1.0 / seq.depth
+    lo, hi = (float(torch.quantile(inverse.flatten().double(), q)) for q in (0.02, 0.98))
+    tiles = []
+    for t in range(len(seq)):
+        tiles += [
+            seq.images[t],
+            depth_to_rgb(seq.depth[t], vmin=lo, vmax=hi),
+            normals_to_rgb(seq.normals[t]),
+        ]
+    save_png(out / "panel.png", make_panel(tiles, columns=3))
+    np.savez_compressed(
+        out / "sequence.npz",
+        images=seq.images.numpy(),
+        depth=seq.depth.numpy(),
+        normals=seq.normals.numpy(),
+        labels=seq.labels.numpy(),
+        planar=seq.planar.numpy(),
+        world_to_camera=seq.world_to_camera.numpy(),
+        intrinsics=seq.intrinsics.numpy(),
+        family=np.array(seq.family),
+        seed=np.array(seq.seed),
+    )
+    print(f"wrote {out / 'panel.png'} and {out / 'sequence.npz'} ({len(seq)} frames, {args.height}x{args.width})")
+    return 0
+
+
+#: Subcommand registrars; each adds a parser whose defaults carry ``run``.
+_COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (_add_render,)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand.
+
+    Returns:
+        The parser.
+
+    Example:
+        >>> build_parser().parse_args(["render", "--out", "x", "--frames", "2"]).frames
+        2
+    """
+    parser = argparse.ArgumentParser(
+        prog="depthnormal", description="depthnormal: self-supervised depth and normals (Yang et al., AAAI 2018)."
+    )
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in _COMMANDS:
+        add(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status.
+
+    Args:
+        argv: arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns:
+        0 on success. Bad arguments exit with status 2 and a message naming the option.
+
+    Example:
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     main(["render", "--frames", "1", "--height", "8", "--width", "26", "--out", d])
+        ... # doctest: +ELLIPSIS
+        wrote ... (1 frames, 8x26)
+        0
+    """
+    parser = build_parser()
+    args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    return args.run(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
