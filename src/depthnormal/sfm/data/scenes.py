@@ -316,8 +316,8 @@ def _facade_material(draw: _Draw) -> Material:
             frequency_2=(0.0, 1.0 / draw.uniform(2.8, 3.6)),
             duty_2=draw.uniform(0.35, 0.6),
             phase_2=draw.uniform(0.0, 1.0),
-            noise=draw.uniform(0.03, 0.1),
-            noise_frequency=draw.uniform(0.5, 2.0),
+            noise=draw.uniform(0.08, 0.25),
+            noise_frequency=draw.uniform(0.8, 2.5),
             seed=seed,
         )
     if style == 2:  # storey bands
@@ -327,7 +327,7 @@ def _facade_material(draw: _Draw) -> Material:
             pattern="stripes",
             frequency=(0.0, 1.0 / draw.uniform(2.8, 3.6)),
             duty=draw.uniform(0.15, 0.3),
-            noise=draw.uniform(0.05, 0.12),
+            noise=draw.uniform(0.15, 0.35),
             noise_frequency=draw.uniform(1.0, 3.0),
             seed=seed,
         )
@@ -552,8 +552,8 @@ def _street(seed: int, frames: int) -> tuple[_Builder, Lighting, Trajectory]:
             phase=0.075 / 1000.0,
             frequency_2=(0.0, 1.0 / dash),  # ... dashed along z
             duty_2=0.5,
-            noise=draw.uniform(0.15, 0.3),
-            noise_frequency=draw.uniform(0.6, 1.2),
+            noise=draw.uniform(0.35, 0.6),
+            noise_frequency=draw.uniform(0.8, 1.5),
             seed=draw.seed(),
         ),
     )
@@ -568,11 +568,11 @@ def _street(seed: int, frames: int) -> tuple[_Builder, Lighting, Trajectory]:
             ),
             Material(
                 draw.colour((0.62, 0.6, 0.57), 0.03),
-                accent=draw.colour((0.54, 0.52, 0.5), 0.02),
+                accent=draw.colour((0.48, 0.46, 0.44), 0.02),
                 pattern="checks",
                 frequency=(1.0 / draw.uniform(0.4, 0.8), 0.0),
                 frequency_2=(0.0, 1.0 / draw.uniform(0.4, 0.8)),
-                noise=0.08,
+                noise=0.2,
                 noise_frequency=2.0,
                 seed=draw.seed(),
             ),
@@ -613,8 +613,8 @@ def _wall_material(draw: _Draw, floor_t: float) -> Material:
             pattern="stripes",
             frequency=(1.0 / draw.uniform(0.12, 0.35), 0.0),
             duty=draw.uniform(0.3, 0.6),
-            noise=0.04,
-            noise_frequency=3.0,
+            noise=0.1,
+            noise_frequency=2.0,
             seed=draw.seed(),
         )
     bottom = floor_t + draw.uniform(0.9, 1.3)
@@ -645,9 +645,9 @@ def _wood(draw: _Draw) -> Material:
         frequency=(1.0 / draw.uniform(0.08, 0.2), 0.0),
         duty=draw.uniform(0.1, 0.3),
         warp=(draw.uniform(0.1, 0.4), draw.uniform(0.5, 2.0)),
-        noise=0.08,
-        noise_frequency=4.0,
-        grain=0.05,
+        noise=0.2,
+        noise_frequency=3.0,
+        grain=0.08,
         grain_frequency=(0.0, draw.uniform(8.0, 15.0)),
         seed=draw.seed(),
     )
@@ -679,8 +679,8 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
             pattern="checks",
             frequency=(1.0 / draw.uniform(0.3, 0.6), 0.0),
             frequency_2=(0.0, 1.0 / draw.uniform(0.3, 0.6)),
-            noise=0.05,
-            noise_frequency=3.0,
+            noise=0.15,
+            noise_frequency=2.0,
             seed=draw.seed(),
         )
     b.add("floor", Plane((0.0, -1.0, 0.0), -h, (1.0, 0.0, 0.0)), floor)
@@ -737,8 +737,8 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
             frequency_2=(0.0, 1.0 / draw.uniform(0.15, 0.4)),
             duty=0.2,
             duty_2=0.2,
-            noise=0.15,
-            noise_frequency=8.0,
+            noise=0.3,
+            noise_frequency=4.0,
             seed=draw.seed(),
         )
         b.add("sofa", Box((sx, h - 0.22, z_far - sd / 2 - 0.02), (sw / 2, 0.22, sd / 2)), fabric)
