@@ -93,7 +93,8 @@ def _run_render(args: argparse.Namespace) -> int:
         family=np.array(seq.family),
         seed=np.array(seq.seed),
     )
-    print(f"wrote {out / 'panel.png'} and {out / 'sequence.npz'} ({len(seq)} frames, {args.height}x{args.width})")
+    size = f"{len(seq)} frames, {args.height}x{args.width}"
+    print(f"wrote {out / 'panel.png'} and {out / 'sequence.npz'} ({size})")
     return 0
 
 
@@ -112,7 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
         2
     """
     parser = argparse.ArgumentParser(
-        prog="depthnormal", description="depthnormal: self-supervised depth and normals (Yang et al., AAAI 2018)."
+        prog="depthnormal",
+        description="depthnormal: self-supervised depth and normals (Yang et al., AAAI 2018).",
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _COMMANDS:
