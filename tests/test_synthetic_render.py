@@ -1,0 +1,347 @@
+import math
+
+import pytest
+import torch
+
+from depthnormal import depth_to_normal, inverse_warp, pixel_rays
+from depthnormal.geometry import back_project, euler_to_rotation_matrix
+from depthnormal.sfm.data.primitives import cast_rays
+from depthnormal.sfm.data.scenes import make_scene
+from depthnormal.sfm.data.synthetic import (
+    default_intrinsics,
+    planar_interior,
+    relative_pose,
+    render_frame,
+    render_sequence,
+)
+
+H, W = 64, 208
+FAMILIES = ("street", "room")
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def float64_sequences():
+    return {(f, s): render_sequence(f, s, 3, H, W, dtype=torch.float64) for f in FAMILIES for s in SEEDS}
+
+
+@pytest.fixture(scope="module")
+def float32_sequences():
+    return {(f, s): render_sequence(f, s, 3, H, W) for f in FAMILIES for s in SEEDS}
+
+
+def angle_deg(a, b):
+    cross = torch.linalg.cross(a, b, dim=1).norm(dim=1)
+    return torch.rad2deg(torch.atan2(cross, (a * b).sum(1)))
+
+
+def test_shapes_dtypes_and_value_ranges(float32_sequences):
+    for seq in float32_sequences.values():
+        assert seq.images.shape == (3, 3, H, W)
+        assert seq.images.dtype == torch.float32
+        assert seq.depth.shape == (3, 1, H, W)
+        assert seq.normals.shape == (3, 3, H, W)
+        assert seq.labels.dtype == torch.int64
+        assert seq.planar.dtype == torch.bool
+        assert seq.world_to_camera.shape == (3, 4, 4)
+        assert seq.intrinsics.shape == (3, 3)
+        assert seq.images.min().item() >= 0.0
+        assert seq.images.max().item() <= 1.0
+        assert bool(torch.isfinite(seq.depth).all())
+        assert bool((seq.depth > 0).all())
+        assert torch.allclose(seq.normals.norm(dim=1), torch.ones(3, H, W), atol=1e-5)
+        rays = pixel_rays(seq.intrinsics, H, W)
+        assert bool(((seq.normals * rays).sum(1) < 0).all()), "normals must face the camera"
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_depth_to_normal_of_gt_depth_equals_gt_normals_on_planar_interiors(dtype, request):
+    sequences = request.getfixturevalue(f"{dtype}_sequences")
+    worst, covered = 0.0, []
+    for seq in sequences.values():
+        interior = planar_interior(seq.labels, seq.planar)[:, 0]
+        normals = depth_to_normal(seq.depth, seq.intrinsics)
+        worst = max(worst, angle_deg(normals, seq.normals)[interior].max().item())
+        covered.append(interior.double().mean().item())
+    # float64: exact up to rounding. float32: the depth itself is rounded to 2^-24 relative.
+    assert worst < (1e-2 if dtype == "float64" else 0.1), worst
+    assert min(covered) > 0.4  # most of each image is planar interior
+
+
+def target_points_in_source(depth, pose, K):
+    points = back_project(depth, K)
+    return (torch.einsum("bij,bjhw->bihw", pose[:, :3, :3], points) + pose[:, :3, 3, None, None])[:, 2:3]
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_warping_neighbours_with_gt_depth_and_pose_reproduces_the_target(dtype, request):
+    sequences = request.getfixturevalue(f"{dtype}_sequences")
+    for (family, seed), seq in sequences.items():
+        errors, same_surface = [], []
+        t = 1
+        for s in (0, 2):
+            pose = seq.relative_pose(t, s)[None]
+            depth, K = seq.depth[t : t + 1], seq.intrinsics
+            warped, valid = inverse_warp(seq.images[s : s + 1], depth, pose, K)
+            # Occlusion: the source depth sampled at the projection must be the point's own z there.
+            source_depth, _ = inverse_warp(seq.depth[s : s + 1], depth, pose, K)
+            z = target_points_in_source(depth, pose, K)
+            visible = valid & ((source_depth - z).abs() < 0.01 * z)
+            # Stricter: all four bilinear taps on the target's own surface.
+            labels, _ = inverse_warp(
+                seq.labels[s : s + 1].double(), depth.double(), pose.double(), K.double()
+            )
+            same = visible & ((labels - seq.labels[t : t + 1].double()).abs() < 1e-6)
+            error = (warped - seq.images[t : t + 1]).abs().mean(1, keepdim=True)
+            assert visible.double().mean().item() > 0.6
+            errors.append(error[visible])
+            same_surface.append(error[same])
+        e, e_same = torch.cat(errors).double(), torch.cat(same_surface).double()
+        message = f"{family} {seed}: mean {e.mean():.4f} p99 {e.quantile(0.99):.4f}"
+        assert e.mean().item() < 0.01, message
+        assert e.quantile(0.99).item() < 0.15, message
+        assert e_same.mean().item() < 0.006, message
+        assert e_same.quantile(0.99).item() < 0.08, message
+
+
+def test_same_seed_identical_different_seeds_differ():
+    a = render_sequence("street", 5, 2, 32, 104)
+    b = render_sequence("street", 5, 2, 32, 104)
+    for name in ("images", "depth", "normals", "labels", "planar", "world_to_camera", "intrinsics"):
+        assert torch.equal(getattr(a, name), getattr(b, name)), name
+    for family in FAMILIES:
+        x = render_sequence(family, 5, 2, 32, 104)
+        y = render_sequence(family, 6, 2, 32, 104)
+        assert (x.images - y.images).abs().mean().item() > 0.03
+        assert (x.depth - y.depth).abs().div(x.depth).mean().item() > 0.05
+    assert len(make_scene("street", 5).primitives) != len(
+        make_scene("street", 6).primitives
+    ) or not torch.equal(
+        make_scene("street", 5).primitives.box_centre, make_scene("street", 6).primitives.box_centre
+    )
+
+
+def test_rendering_uses_no_global_random_state():
+    torch.manual_seed(123)
+    state = torch.get_rng_state()
+    a = render_sequence("room", 3, 2, 16, 52)
+    assert torch.equal(torch.get_rng_state(), state)
+    torch.manual_seed(999)
+    b = render_sequence("room", 3, 2, 16, 52)
+    assert torch.equal(a.images, b.images)
+
+
+def test_shorter_sequences_are_prefixes():
+    for family in FAMILIES:
+        short = render_sequence(family, 4, 2, 16, 52)
+        long = render_sequence(family, 4, 5, 16, 52)
+        assert torch.equal(short.images, long.images[:2])
+        assert torch.equal(short.world_to_camera, long.world_to_camera[:2])
+
+
+def test_renderer_equals_brute_force_casting_for_any_pose():
+    # Screen-rectangle culling must never drop a primitive: compare with all-pairs casting,
+    # also for poses the trajectories never take (looking back, up, down, sideways).
+    scene = make_scene("street", 1)
+    K = default_intrinsics(24, 78, torch.float64)
+    g = torch.Generator().manual_seed(0)
+    for angles in ([0.0, 0.0, 0.0], [0.0, math.pi, 0.0], [0.6, 2.0, 0.2], [-0.7, -1.2, 0.0], [0.2, 0.5, 1.0]):
+        R_wc = euler_to_rotation_matrix(torch.tensor(angles, dtype=torch.float64))
+        centre = torch.tensor([1.0, 0.0, 30.0], dtype=torch.float64) + torch.rand(
+            3, generator=g, dtype=torch.float64
+        )
+        T = torch.eye(4, dtype=torch.float64)
+        T[:3, :3] = R_wc.T
+        T[:3, 3] = -R_wc.T @ centre
+        frame = render_frame(scene, T, K, 24, 78)
+        d = pixel_rays(K, 24, 78)[0].reshape(3, -1).T @ R_wc.T
+        hit = cast_rays(scene.primitives, centre, d)
+        # A dropped primitive would leave a farther surface: depths must agree everywhere.
+        assert torch.allclose(frame.depth.flatten(), hit.t, rtol=1e-9, atol=0)
+        same = frame.labels.flatten() == hit.primitive * 8 + hit.face
+        assert same.double().mean().item() > 0.995  # only exact ties may differ
+
+
+def test_default_intrinsics_are_kitti_camera_2_rescaled():
+    K = default_intrinsics(128, 416)
+    assert K[0, 0].item() == pytest.approx(721.5377 * 416 / 1242)
+    assert K[1, 1].item() == pytest.approx(721.5377 * 128 / 375)
+    assert K[0, 2].item() == pytest.approx((609.5593 + 0.5) * 416 / 1242 - 0.5)
+    assert K[1, 2].item() == pytest.approx((172.854 + 0.5) * 128 / 375 - 0.5)
+    assert torch.equal(
+        render_sequence("room", 0, 1, 8, 26).intrinsics, default_intrinsics(8, 26, torch.float32)
+    )
+    custom = torch.tensor([[20.0, 0.0, 12.5], [0.0, 20.0, 4.0], [0.0, 0.0, 1.0]])
+    seq = render_sequence("room", 0, 1, 8, 26, intrinsics=custom)
+    assert torch.equal(seq.intrinsics, custom)
+
+
+def test_relative_pose_maps_target_points_into_the_source_camera(float64_sequences):
+    seq = float64_sequences[("street", 0)]
+    world_point = torch.tensor([2.0, 0.5, 12.0, 1.0], dtype=torch.float64)
+    in_target = seq.world_to_camera[1] @ world_point
+    in_source = seq.world_to_camera[2] @ world_point
+    assert torch.allclose(seq.relative_pose(1, 2) @ in_target, in_source)
+    batch = relative_pose(seq.world_to_camera, torch.tensor([1, 1]), torch.tensor([0, 2]))
+    assert torch.allclose(batch[1], seq.relative_pose(1, 2))
+    with pytest.raises(ValueError, match="world_to_camera"):
+        relative_pose(torch.eye(4), 0, 1)
+
+
+def test_street_motion_is_kitti_like(float64_sequences):
+    for seed in SEEDS:
+        seq = float64_sequences[("street", seed)]
+        pose = seq.relative_pose(0, 1)  # frame-0 points in camera 1: the camera moved forward
+        assert 0.6 < -pose[2, 3].item() < 1.4
+        assert pose[:2, 3].abs().max().item() < 0.1
+        angle = torch.acos(((torch.diagonal(pose[:3, :3]).sum() - 1) / 2).clamp(-1, 1))
+        assert angle.item() < math.radians(2.0)
+
+
+def test_room_motion_is_small_and_hand_held(float64_sequences):
+    for seed in SEEDS:
+        pose = float64_sequences[("room", seed)].relative_pose(0, 1)
+        assert 0.002 < pose[:3, 3].norm().item() < 0.1
+        angle = torch.acos(((torch.diagonal(pose[:3, :3]).sum() - 1) / 2).clamp(-1, 1))
+        assert angle.item() < math.radians(3.0)
+
+
+def test_street_ground_normal_in_the_bottom_rows(float64_sequences):
+    for seed in SEEDS:
+        seq = float64_sequences[("street", seed)]
+        ground = make_scene("street", seed).ids_named("ground")[0]
+        for t in range(3):
+            up = seq.world_to_camera[t, :3, :3] @ torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64)
+            bottom = slice(int(0.85 * H), H)
+            on_ground = (seq.labels[t, 0, bottom] // 8) == ground
+            assert on_ground.double().mean().item() > 0.5
+            n = seq.normals[t, :, bottom][:, on_ground]
+            assert torch.allclose(n, up[:, None].expand_as(n), atol=1e-9)
+            assert up[1].item() < -0.99  # the camera is nearly level
+
+
+def test_room_far_wall_is_nearly_fronto_parallel(float64_sequences):
+    for seed in SEEDS:
+        seq = float64_sequences[("room", seed)]
+        wall = make_scene("room", seed).ids_named("far wall")[0]
+        on_wall = (seq.labels[:, 0] // 8) == wall
+        assert on_wall.double().mean().item() > 0.15
+        for t in range(3):
+            expected = seq.world_to_camera[t, :3, :3] @ torch.tensor([0.0, 0.0, -1.0], dtype=torch.float64)
+            n = seq.normals[t][:, on_wall[t]]
+            assert torch.allclose(n, expected[:, None].expand_as(n), atol=1e-9)
+            assert expected[2].item() < -0.9  # within 25 degrees of (0, 0, -1)
+
+
+def test_textures_have_low_texture_and_high_contrast_regions(float32_sequences):
+    for (family, seed), seq in float32_sequences.items():
+        image = seq.images[0]
+        interior = planar_interior(seq.labels[:1], seq.planar[:1])[0, 0, 1:-1, 1:-1]
+        gx = (image[:, 1:-1, 1:-1] - image[:, 1:-1, :-2]).abs().mean(0)
+        gy = (image[:, 1:-1, 1:-1] - image[:, :-2, 1:-1]).abs().mean(0)
+        grad = torch.maximum(gx, gy)[interior]  # inside surfaces: texture only, no silhouettes
+        low, high = (grad < 0.005).double().mean().item(), (grad > 0.05).double().mean().item()
+        assert 0.1 < low < 0.95, (family, seed, low)  # nearly uniform areas, but not everywhere
+        assert high > 0.01, (family, seed, high)  # sharp texture edges
+
+
+def test_colour_edges_both_on_and_off_depth_edges(float32_sequences):
+    totals = {family: [0.0, 0.0] for family in FAMILIES}
+    for (family, _), seq in float32_sequences.items():
+        for t in range(3):
+            image, labels, depth = seq.images[t], seq.labels[t, 0], seq.depth[t, 0]
+            colour_edge = (image[:, :, 1:] - image[:, :, :-1]).abs().mean(0) > 0.1
+            same_surface = labels[:, 1:] == labels[:, :-1]
+            depth_edge = (~same_surface) & ((depth[:, 1:] - depth[:, :-1]).abs() > 0.05 * depth[:, 1:])
+            off = (colour_edge & same_surface).double().mean().item()
+            on = (colour_edge & depth_edge).double().mean().item()
+            assert off > 5e-4, (family, off)
+            assert on > 5e-3, (family, on)
+            totals[family][0] += off / 9
+            totals[family][1] += on / 9
+    for family, (off, on) in totals.items():
+        assert off > 2e-3, (family, off)
+        assert on > 1e-2, (family, on)
+
+
+def test_planar_interior_and_labels():
+    labels = torch.zeros(1, 1, 6, 7, dtype=torch.int64)
+    labels[..., :, 4:] = 9
+    planar = torch.ones_like(labels, dtype=torch.bool)
+    planar[..., 0, 1] = False
+    interior = planar_interior(labels, planar)[0, 0]
+    assert not bool(interior[0].any())
+    assert not bool(interior[-1].any())
+    assert not bool(interior[1, :3].any())  # next to the non-planar pixel
+    assert interior[2, 1:3].all()
+    assert not bool(interior[2, 3:5].any())
+    assert bool(interior[2, 5])
+
+
+def test_render_checks():
+    with pytest.raises(ValueError, match="family"):
+        render_sequence("forest", 0, 1)
+    with pytest.raises(ValueError, match="frames"):
+        render_sequence("street", 0, 0)
+    with pytest.raises(ValueError, match="seed"):
+        render_sequence("street", -1, 1)
+    with pytest.raises(TypeError, match="seed"):
+        render_sequence("street", 1.5, 1)
+    with pytest.raises(ValueError, match="height"):
+        render_sequence("street", 0, 1, 0, 10)
+    with pytest.raises(TypeError, match="dtype"):
+        render_sequence("street", 0, 1, 8, 8, dtype=torch.float16)
+    with pytest.raises(ValueError, match="intrinsics"):
+        render_sequence("street", 0, 1, 8, 8, intrinsics=torch.eye(4))
+    scene = make_scene("room", 0)
+    with pytest.raises(ValueError, match="world_to_camera"):
+        render_frame(scene, torch.eye(3), default_intrinsics(8, 8), 8, 8)
+
+
+def test_scene_families_have_the_described_contents():
+    from depthnormal.sfm.data.primitives import KIND_CYLINDER, KIND_PLANE, KIND_SPHERE
+
+    for seed in range(4):
+        street = make_scene("street", seed)
+        names = set(street.names)
+        assert {"ground", "pavement", "facade", "car", "wheel", "sky", "far wall", "backdrop"} <= names
+        kinds = street.primitives.kind
+        assert int((kinds == KIND_PLANE).sum()) == 6  # ground, sky, four backdrop walls
+        assert bool((~street.primitives.box_aligned).any())
+        assert bool(street.primitives.box_aligned.any())
+        assert bool((kinds == KIND_CYLINDER).any())
+        room = make_scene("room", seed)
+        assert {
+            "far wall",
+            "left wall",
+            "right wall",
+            "back wall",
+            "floor",
+            "ceiling",
+            "table",
+            "ball",
+        } <= set(room.names)
+        assert int((room.primitives.kind == KIND_PLANE).sum()) == 6
+        assert bool((room.primitives.kind == KIND_SPHERE).any())
+        assert bool(room.materials.unlit.logical_not().all())
+    trees = [make_scene("street", seed).names.count("crown") for seed in range(4)]
+    assert sum(trees) > 0  # spheres in the street too
+
+
+def test_a_scene_with_a_hole_is_refused():
+    from depthnormal.sfm.data.primitives import Primitives, Sphere
+    from depthnormal.sfm.data.scenes import Scene
+    from depthnormal.sfm.data.textures import Lighting, Material, MaterialTable
+
+    base = make_scene("room", 0)
+    scene = Scene(
+        "room",
+        0,
+        Primitives.from_shapes([Sphere((0.0, 0.0, 5.0), 1.0)]),
+        MaterialTable.from_materials([Material((0.5, 0.5, 0.5))]),
+        Lighting(),
+        base.trajectory,
+        ("ball",),
+    )
+    with pytest.raises(ValueError, match="hole"):
+        render_frame(scene, torch.eye(4, dtype=torch.float64), default_intrinsics(8, 26), 8, 26)
