@@ -45,6 +45,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor
@@ -251,18 +252,20 @@ def _lattice(dtype: torch.dtype, device: torch.device) -> Tensor:
 
 
 def _noise_offsets(seeds: Sequence[int]) -> Tensor:
-    """Lattice offsets ``(P, 8, len(_OCTAVES), 2)`` in ``[0, 256)`` per primitive seed, face and octave."""
-    out = torch.empty(len(seeds), 8, len(_OCTAVES), 2, dtype=torch.float64)
-    for i, seed in enumerate(seeds):
-        x = seed & 0xFFFFFFFFFFFFFFFF
-        for face in range(8):
-            for octave in range(len(_OCTAVES)):
-                for axis in range(2):
-                    x = (x + 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
-                    z = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
-                    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
-                    out[i, face, octave, axis] = ((z ^ (z >> 31)) >> 40) / 2**24 * _LATTICE
-    return out
+    """Lattice offsets ``(P, 8, len(_OCTAVES), 2)`` in ``[0, 256)`` per primitive seed, face and octave.
+
+    Draw ``k`` of a seed is the SplitMix64 output ``mix(seed + (k + 1) * golden)``, in uint64
+    arithmetic (wrapping, as the generator is defined).
+    """
+    count = 8 * len(_OCTAVES) * 2
+    base = np.array([s & 0xFFFFFFFFFFFFFFFF for s in seeds], dtype=np.uint64)[:, None]
+    steps = np.arange(1, count + 1, dtype=np.uint64)[None] * np.uint64(0x9E3779B97F4A7C15)
+    z = base + steps
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    values = (z >> np.uint64(40)).astype(np.float64) / 2**24 * _LATTICE
+    return torch.from_numpy(values).reshape(len(seeds), 8, len(_OCTAVES), 2)
 
 
 def _smooth_lattice_coordinate(x: Tensor) -> Tensor:
