@@ -121,6 +121,15 @@ def test_same_seed_identical_different_seeds_differ():
     )
 
 
+def test_threads_do_not_change_the_result():
+    serial = render_sequence("street", 2, 4, 32, 104, workers=1)
+    threaded = render_sequence("street", 2, 4, 32, 104, workers=3)
+    for name in ("images", "depth", "normals", "labels"):
+        assert torch.equal(getattr(serial, name), getattr(threaded, name)), name
+    with pytest.raises(ValueError, match="workers"):
+        render_sequence("street", 2, 1, 8, 8, workers=0)
+
+
 def test_rendering_uses_no_global_random_state():
     torch.manual_seed(123)
     state = torch.get_rng_state()
