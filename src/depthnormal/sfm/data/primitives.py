@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import NamedTuple
 
 import torch
 from torch import Tensor
@@ -575,7 +574,8 @@ def kind_groups(primitives: Primitives) -> list[tuple[int, Tensor]]:
     return [(k, ids) for k, ids in groups if ids.numel()]
 
 
-class RayHit(NamedTuple):
+@dataclass(frozen=True)
+class RayHit:
     """The first hit of each ray.
 
     Attributes:
