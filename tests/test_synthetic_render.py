@@ -63,8 +63,9 @@ def test_depth_to_normal_of_gt_depth_equals_gt_normals_on_planar_interiors(dtype
         normals = depth_to_normal(seq.depth, seq.intrinsics)
         worst = max(worst, angle_deg(normals, seq.normals)[interior].max().item())
         covered.append(interior.double().mean().item())
-    # float64: exact up to rounding. float32: the depth itself is rounded to 2^-24 relative.
-    assert worst < (1e-2 if dtype == "float64" else 0.1), worst
+    # float64: exact up to rounding (measured ~1e-12 deg). float32: the depth itself is
+    # rounded to 2^-24 relative (measured ~1e-3 deg).
+    assert worst < (1e-6 if dtype == "float64" else 0.05), worst
     assert min(covered) > 0.4  # most of each image is planar interior
 
 
