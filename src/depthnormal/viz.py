@@ -99,6 +99,9 @@ def depth_to_rgb(
 ) -> Tensor:
     """Colour-map a depth map (or its inverse).
 
+    Conventions:
+        Near is bright with ``inverse=True`` (the default), far is bright otherwise.
+
     The mapped value is ``1 / depth`` when ``inverse`` (near = bright), else ``depth``
     (far = bright). Limits default to the 2nd and 98th percentiles of the valid mapped
     values of each image; give ``vmin``/``vmax`` (in mapped units) to share a scale
@@ -148,6 +151,10 @@ def depth_to_rgb(
 
 def normals_to_rgb(normals: Tensor) -> Tensor:
     """Normal map to RGB by ``(1 - N) / 2``, clamped to ``[0, 1]``.
+
+    Conventions:
+        Camera-facing normals: blue faces the camera, green faces up, red faces left; a
+        fronto-parallel surface ``(0, 0, -1)`` is ``(0.5, 0.5, 1)``.
 
     Args:
         normals: ``(B, 3, H, W)`` or ``(3, H, W)`` unit normals.

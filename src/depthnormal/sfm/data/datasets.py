@@ -120,6 +120,10 @@ def _render_all(
 class SyntheticSnippets(Dataset):
     """Training snippets: a target frame, its neighbours as sources, and exact ground truth.
 
+    Conventions:
+        ``poses[k]`` is ``T_target_to_source`` for ``sources[k]``; images in ``[0, 1]``;
+        depth is camera z; normals unit and camera-facing.
+
     Renders ``num_sequences`` sequences of ``frames_per_sequence`` frames on
     construction. Item ``j`` is the snippet of sequence ``j // k`` centred on frame
     ``half + j % k``, with ``half = sequence_length // 2`` and

@@ -129,6 +129,11 @@ class KittiCalibration:
         R_rect: ``(3, 3)`` rectifying rotation of camera 0 (``R_rect_00``).
         velo_to_cam: ``(4, 4)`` Velodyne to (unrectified) camera 0.
         image_size: ``(H, W)`` of the rectified images (``S_rect_0c``).
+
+    Example:
+        >>> P = np.array([[100.0, 0, 50, 6], [0, 100, 20, 0], [0, 0, 1, 0]])
+        >>> KittiCalibration(P, np.eye(3), np.eye(4), (32, 104)).intrinsics[0].tolist()
+        [100.0, 0.0, 50.0]
     """
 
     P_rect: np.ndarray
@@ -251,6 +256,10 @@ def project_velodyne(
     legacy: bool = False,
 ) -> np.ndarray:
     """Sparse depth map from Velodyne points (see the module notes for the rules).
+
+    Conventions:
+        Velodyne frame x forward, y left, z up; depth is the third homogeneous coordinate
+        of the projection; pixel centres at integer coordinates (default).
 
     Args:
         points: ``(N, 3)`` or ``(N, 4)`` Velodyne-frame points (a 4th column is ignored).

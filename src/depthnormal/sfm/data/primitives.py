@@ -108,6 +108,11 @@ class Plane:
         offset: signed distance along the unit normal.
         s_axis: in-plane texture axis ``a_s`` (projected into the plane and
             normalised); ``None`` picks one. ``a_t = n x a_s``.
+
+    Example:
+        >>> ground = Plane((0.0, -1.0, 0.0), -1.5, s_axis=(1.0, 0.0, 0.0))  # y = 1.5, below the camera
+        >>> Primitives.from_shapes([ground]).plane_axes[0].tolist()  # a_s = x, a_t = z
+        [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
     """
 
     normal: Vector
@@ -123,6 +128,11 @@ class Box:
         centre: world centre.
         half_size: half extents along the box axes, all positive.
         rotation: world-from-box rotation (its columns are the box axes in the world).
+
+    Example:
+        >>> car = Box((2.0, 1.0, 8.0), (0.9, 0.35, 2.2), rotation_about_y(0.2))
+        >>> Primitives.from_shapes([car]).box_aligned.tolist()
+        [False]
     """
 
     centre: Vector
@@ -137,6 +147,13 @@ class Sphere:
     Attributes:
         centre: world centre.
         radius: positive radius.
+
+    Example:
+        >>> ahead = torch.tensor([[0.0, 0.0, 1.0]], dtype=torch.float64)
+        >>> ball = Primitives.from_shapes([Sphere((0.0, 0.0, 5.0), 1.0)])
+        >>> hit = cast_rays(ball, torch.zeros(3).double(), ahead)
+        >>> hit.t.tolist(), hit.normal.tolist()
+        ([4.0], [[0.0, 0.0, -1.0]])
     """
 
     centre: Vector
@@ -152,6 +169,11 @@ class Cylinder:
         radius: positive radius.
         half_height: half the length of the axis.
         rotation: world-from-cylinder rotation; ``None`` keeps the axis along world y.
+
+    Example:
+        >>> pole = Cylinder((1.0, -1.0, 6.0), 0.1, 2.5)  # vertical, 5 m tall
+        >>> Primitives.from_shapes([pole]).bounding_boxes()[3].tolist()
+        [[0.1, 2.5, 0.1]]
     """
 
     centre: Vector
@@ -188,6 +210,11 @@ class Primitives:
         cylinder_rotation: ``(Nc, 3, 3)`` world from cylinder.
         cylinder_radius: ``(Nc,)``.
         cylinder_half_height: ``(Nc,)``.
+
+    Example:
+        >>> prims = Primitives.from_shapes([Sphere((0, 0, 5), 1.0), Box((0, 0, 9), (1, 1, 1))])
+        >>> len(prims), prims.kind.tolist(), prims.index.tolist()
+        (2, [2, 1], [0, 0])
     """
 
     kind: Tensor
@@ -584,6 +611,13 @@ class RayHit:
         face: ``(N,)`` int64 face index (see the module notes).
         normal: ``(N, 3)`` unit world normal facing the ray origin.
         uv: ``(N, 2)`` surface coordinates ``(s, t)`` in metres.
+
+    Example:
+        >>> ahead = torch.tensor([[0.0, 0.0, 1.0]], dtype=torch.float64)
+        >>> cube = Primitives.from_shapes([Box((0.0, 0.0, 5.0), (1.0, 1.0, 1.0))])
+        >>> hit = cast_rays(cube, torch.zeros(3).double(), ahead)
+        >>> hit.primitive.tolist(), hit.face.tolist(), hit.uv.tolist()
+        ([0], [5], [[1.0, 1.0]])
     """
 
     t: Tensor
@@ -700,6 +734,10 @@ def _rotate_to_local(rotation: Tensor, v: Tensor) -> Tensor:
 
 def cast_rays(primitives: Primitives, origin: Tensor, directions: Tensor, *, chunk: int = 8192) -> RayHit:
     """First hit of every ray against every primitive (brute force over all pairs).
+
+    Conventions:
+        World frame; ``t`` in units of ``|d|`` (for camera rays with unit camera z it is
+        the depth); normals unit and facing the ray origin.
 
     Ties (two primitives at the same ``t``) go to the smaller primitive id, as in the
     renderer. Cost is ``O(P N)``; the renderer restricts each primitive to its screen

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import torch
 from torch import Tensor
@@ -51,6 +52,8 @@ __all__ = ["FAMILIES", "Scene", "Trajectory", "Wave", "make_scene"]
 
 #: The scene families.
 FAMILIES: tuple[str, ...] = ("street", "room")
+
+T = TypeVar("T")
 
 _SEGMENT = 40.0
 _STREET_START = -40.0
@@ -65,6 +68,12 @@ class Wave:
         amplitude: per component (x, y, z or yaw, pitch, roll).
         frequency: cycles per frame.
         phase: radians.
+
+    Example:
+        >>> sway = Wave((0.1, 0.0, 0.0), frequency=0.25, phase=0.0)  # x: 0, 0.1, 0, -0.1, ...
+        >>> traj = Trajectory((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (sway,), (0.0, 0.0, 0.0), ())
+        >>> [round(x, 6) + 0.0 for x in traj.centres_and_angles(4)[0][:, 0].tolist()]
+        [0.0, 0.1, 0.0, -0.1]
     """
 
     amplitude: tuple[float, float, float]
@@ -82,6 +91,12 @@ class Trajectory:
         position_waves: sinusoids added to the centre.
         angles: ``(yaw, pitch, roll)`` in radians before the waves.
         angle_waves: sinusoids added to the angles.
+
+    Example:
+        >>> look_right = Trajectory((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (), (math.pi / 2, 0.0, 0.0), ())
+        >>> T = look_right.world_to_camera(1)[0]
+        >>> (T[:3, :3] @ torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64)).round().tolist()  # +x is ahead
+        [0.0, 0.0, 1.0]
     """
 
     position: tuple[float, float, float]
@@ -170,6 +185,11 @@ class Scene:
         lighting: the lights.
         trajectory: the camera path.
         names: a short name per primitive (``"ground"``, ``"facade"``, ``"far wall"`` ...).
+
+    Example:
+        >>> scene = make_scene("room", 1)
+        >>> len(scene.names) == len(scene.primitives), scene.names[:2]
+        (True, ('far wall', 'left wall'))
     """
 
     family: str
@@ -250,7 +270,7 @@ class _Draw:
         """Uniform in ``lo .. hi`` inclusive."""
         return int(torch.randint(lo, hi + 1, (), generator=self.g))
 
-    def pick(self, items: Sequence):
+    def pick(self, items: Sequence[T]) -> T:
         return items[self.integer(0, len(items) - 1)]
 
     def angle(self) -> float:

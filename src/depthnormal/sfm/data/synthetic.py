@@ -90,6 +90,9 @@ _NEAR = 0.5 * T_MIN
 def default_intrinsics(height: int = 128, width: int = 416, dtype: torch.dtype = torch.float64) -> Tensor:
     """KITTI camera 2 intrinsics rescaled to ``height x width``.
 
+    Conventions:
+        Pinhole ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixel centres at integers.
+
     Uses the library's one multi-scale rule,
     ``scale_intrinsics(K, (375 / height, 1242 / width))``.
 
@@ -123,6 +126,13 @@ class RenderedFrame:
         labels: ``(1, H, W)`` int64 ``primitive * 8 + face``.
         planar: ``(1, H, W)`` bool.
         albedo: ``(3, H, W)`` the unshaded texture.
+
+    Example:
+        >>> scene = make_scene("street", 0)
+        >>> pose = scene.trajectory.world_to_camera(1)[0]
+        >>> frame = render_frame(scene, pose, default_intrinsics(8, 26), 8, 26)
+        >>> frame.labels[0, -1, 13].item() // 8 == scene.ids_named("ground")[0]  # bottom centre: the road
+        True
     """
 
     image: Tensor
@@ -147,6 +157,11 @@ class SyntheticSequence:
         intrinsics: ``(3, 3)``.
         family: scene family.
         seed: scene seed.
+
+    Example:
+        >>> seq = render_sequence("street", 0, 2, height=16, width=52)
+        >>> len(seq), seq.family, bool((seq.depth > 0).all())
+        (2, 'street', True)
     """
 
     images: Tensor
@@ -182,6 +197,10 @@ class SyntheticSequence:
 
 def relative_pose(world_to_camera: Tensor, target: int | Tensor, source: int | Tensor) -> Tensor:
     r"""``T_target_to_source = T_cw[source] @ T_cw[target]^-1``.
+
+    Conventions:
+        The library's pose: it maps target-camera points into the source camera, as
+        :func:`depthnormal.geometry.inverse_warp` expects.
 
     Args:
         world_to_camera: ``(T, 4, 4)`` world-to-camera transforms.
@@ -399,6 +418,10 @@ def render_frame(
 ) -> RenderedFrame:
     """Render one view of ``scene``.
 
+    Conventions:
+        Those of :func:`render_sequence`; pixel centres at integer coordinates, each
+        pixel's ray ``R^T K^-1 [u, v, 1]^T`` from the camera centre.
+
     Args:
         scene: a scene (its dtype and device are the render's; see :meth:`Scene.to`).
         world_to_camera: ``(4, 4)`` rigid transform ``X_c = R X_w + t``.
@@ -474,6 +497,13 @@ def render_sequence(
     workers: int | None = None,
 ) -> SyntheticSequence:
     """Render ``frames`` frames of the ``family`` scene drawn from ``seed``.
+
+    Conventions:
+        OpenCV camera frame (x right, y down, z forward); depth is camera z, positive at
+        every pixel; normals are unit, in the camera frame and face the camera; images
+        in ``[0, 1]``; ``world_to_camera`` maps world points into each camera
+        (:func:`relative_pose` gives the ``T_target_to_source`` the warping takes);
+        labels are ``primitive * 8 + face``.
 
     Deterministic: equal arguments give identical tensors (no global random state is
     read, and the number of workers does not change any value); the scene is drawn in

@@ -82,6 +82,15 @@ class Material:
         gradient: brightness change per metre along ``(s, t)``.
         unlit: show the albedo without shading.
         seed: picks the surface's offsets into the noise lattice (different per face and octave).
+
+    Example:
+        >>> windows = Material((0.8, 0.75, 0.6), accent=(0.15, 0.17, 0.2), pattern="grid",
+        ...                    frequency=(1 / 3.0, 0.0), duty=0.4, frequency_2=(0.0, 1 / 3.2), duty_2=0.5)
+        >>> uv = torch.tensor([[0.5, 0.5], [2.0, 0.5]])  # inside a window, between windows
+        >>> table = MaterialTable.from_materials([windows])
+        >>> first = torch.zeros(2, dtype=torch.int64)
+        >>> albedo(table, first, first, uv, torch.zeros(2))[:, 0]  # red: glass, then wall (with noise)
+        tensor([0.1480, 0.7944])
     """
 
     colour: Colour
@@ -124,6 +133,12 @@ class MaterialTable:
         pattern: ``(P,)`` int64 pattern codes (index into :data:`PATTERNS`).
         offsets: ``(P, 8, 3, 2)`` noise-lattice offsets per face and octave, from the seeds.
         unlit: ``(P,)`` bool.
+
+    Example:
+        >>> sky = Material((0.2, 0.6, 0.9), unlit=True)
+        >>> table = MaterialTable.from_materials([Material((0.5, 0.5, 0.5)), sky])
+        >>> table.unlit.tolist(), table.offsets.shape
+        ([False, True], torch.Size([2, 8, 3, 2]))
     """
 
     params: Tensor
@@ -216,6 +231,11 @@ class Lighting:
         ambient: ambient term.
         directions: unit vectors towards the lights (normalised on use).
         intensities: one per light.
+
+    Example:
+        >>> sun = Lighting(ambient=0.4, directions=((0.0, -1.0, 0.0),), intensities=(0.6,))  # from above
+        >>> shade(torch.full((1, 3), 0.5), torch.tensor([[0.0, -1.0, 0.0]]), sun).tolist()  # a floor
+        [[0.5, 0.5, 0.5]]
     """
 
     ambient: float = 0.4

@@ -63,7 +63,7 @@ from depthnormal.sfm.data.kitti_calib import (
     write_velodyne,
 )
 from depthnormal.sfm.data.primitives import cast_rays
-from depthnormal.sfm.data.scenes import make_scene
+from depthnormal.sfm.data.scenes import Scene, make_scene
 from depthnormal.sfm.data.synthetic import SyntheticSequence
 from depthnormal.viz import to_uint8
 
@@ -212,6 +212,14 @@ class KittiDrive:
         frames: source frame index of each written frame (a held frame appears twice).
         points_in_view: per written frame, how many Velodyne points were sampled from the
             image (all other points of the scan lie outside the view).
+
+    Example:
+        >>> import tempfile
+        >>> from depthnormal.sfm.data.synthetic import render_sequence
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     drive = write_kitti_raw(d, [render_sequence("room", 0, 1, height=16, width=52)])[0]
+        ...     drive.frames, 0 < drive.points_in_view[0] < 16 * 52
+        ((0,), True)
     """
 
     path: Path
@@ -330,6 +338,10 @@ def write_kitti_raw(
     outside_points: int = 1500,
 ) -> list[KittiDrive]:
     """Write sequences as KITTI raw drives with Velodyne scans of their depth (module notes).
+
+    Conventions:
+        The rendered camera is KITTI's camera 2; Velodyne frame x forward, y left, z up;
+        frames at 10 Hz.
 
     Args:
         root: output folder (created).
@@ -480,7 +492,7 @@ def _velodyne_origin_in_camera2(calib: KittiCalibration) -> np.ndarray:
 
 
 def _outside_points(
-    scene,
+    scene: Scene,
     world_to_camera: np.ndarray,
     origin_cam2: np.ndarray,
     calib: KittiCalibration,
