@@ -121,3 +121,7 @@ def test_projection_checks():
         project_velodyne(np.zeros((4, 3)), np.eye(3), 3, 5)
     calib = KittiCalibration(P, np.eye(3), np.eye(4), (3, 5))
     assert np.array_equal(velodyne_to_image(calib), P)
+    points = np.array([[0.0, 0.0, 2.0], [0.1, 0.0, 1.0]])
+    assert np.array_equal(project_velodyne(points, calib), project_velodyne(points, P, 3, 5))
+    with pytest.raises(ValueError, match="height and width"):
+        project_velodyne(points, P)

@@ -119,13 +119,15 @@ def test_kitti_calibration_parses_back(kitti_tree, sequences):
 
 def test_kitti_velodyne_round_trip_reproduces_the_rendered_depth(kitti_tree, sequences):
     root, drives = kitti_tree
-    P = velodyne_to_image(read_kitti_calibration(root / "2011_09_26", camera=2))
+    calib = read_kitti_calibration(root / "2011_09_26", camera=2)
+    P = velodyne_to_image(calib)
     for drive, seq in zip(drives, sequences, strict=False):
         for k, t in enumerate(drive.frames):
             scan = read_velodyne(drive.path / "velodyne_points" / "data" / f"{k:010d}.bin")
             assert scan.dtype == np.float32
             assert scan.shape[1] == 4
             sparse = project_velodyne(scan, P, H, W)
+            assert np.array_equal(sparse, project_velodyne(scan, calib))  # size from S_rect_02
             hit = sparse > 0
             assert int(hit.sum()) == drive.points_in_view[k]  # every sampled point lands, nothing else
             assert 0.01 < hit.mean() < 0.1  # a few percent of the pixels, like KITTI's scans

@@ -249,9 +249,9 @@ def write_velodyne(path: str | os.PathLike, points: np.ndarray) -> None:
 
 def project_velodyne(
     points: np.ndarray | torch.Tensor,
-    velo_to_image: np.ndarray,
-    height: int,
-    width: int,
+    velo_to_image: np.ndarray | KittiCalibration,
+    height: int | None = None,
+    width: int | None = None,
     *,
     legacy: bool = False,
 ) -> np.ndarray:
@@ -263,9 +263,9 @@ def project_velodyne(
 
     Args:
         points: ``(N, 3)`` or ``(N, 4)`` Velodyne-frame points (a 4th column is ignored).
-        velo_to_image: ``(3, 4)`` from :func:`velodyne_to_image`.
-        height: image height.
-        width: image width.
+        velo_to_image: ``(3, 4)`` from :func:`velodyne_to_image`, or the calibration itself.
+        height: image height; default the calibration's ``S_rect`` height.
+        width: image width; default the calibration's ``S_rect`` width.
         legacy: reproduce the public Eigen-split export scripts (drop Velodyne ``x < 0``,
             pixel ``round(u) - 1``, zero negative depths) instead of the default rules.
 
@@ -273,7 +273,7 @@ def project_velodyne(
         ``(H, W)`` float64 depth, 0 where no point landed.
 
     Raises:
-        ValueError: on mis-shaped inputs.
+        ValueError: on mis-shaped inputs, or a matrix without ``height`` and ``width``.
 
     Example:
         >>> P = np.array([[10.0, 0, 2, 0], [0, 10, 1, 0], [0, 0, 1, 0]])  # camera = Velodyne frame
@@ -288,6 +288,12 @@ def project_velodyne(
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (3, 4):
         raise ValueError(f"points must have shape (N, 3) or (N, 4), got {pts.shape}")
+    if isinstance(velo_to_image, KittiCalibration):
+        height = velo_to_image.image_size[0] if height is None else height
+        width = velo_to_image.image_size[1] if width is None else width
+        velo_to_image = velodyne_to_image(velo_to_image)
+    if height is None or width is None:
+        raise ValueError("height and width must be given with a projection matrix")
     P = np.asarray(velo_to_image, dtype=np.float64)
     if P.shape != (3, 4):
         raise ValueError(f"velo_to_image must have shape (3, 4), got {P.shape}")
