@@ -98,3 +98,10 @@ def test_dataset_checks():
     data = SyntheticEvaluation(1, height=8, width=26)
     with pytest.raises(IndexError, match="index"):
         data[1]
+
+
+def test_progress_bar_does_not_change_the_data(capsys):
+    quiet = SyntheticEvaluation(2, height=8, width=26)
+    loud = SyntheticEvaluation(2, height=8, width=26, progress=True)
+    assert "rendering evaluation scenes" in capsys.readouterr().err
+    assert torch.equal(quiet[1]["image"], loud[1]["image"])
