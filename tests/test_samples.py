@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from depthnormal.samples import fill_invalid_depth, middlebury_motorcycle
+from depthnormal.inpaint import fill_invalid_depth
+from depthnormal.samples import middlebury_motorcycle
 
 
 def test_motorcycle_depth_follows_the_stereo_formula():

@@ -10,10 +10,11 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 
-__all__ = ["RealDepthSample", "fill_invalid_depth", "middlebury_motorcycle"]
+from depthnormal.inpaint import fill_invalid_depth
+
+__all__ = ["RealDepthSample", "middlebury_motorcycle"]
 
 # Calibration of the scikit-image copy of Middlebury 2014 "Motorcycle" (its calib.txt):
 # focal length and principal point of the left camera in pixels, the disparity offset
@@ -36,42 +37,6 @@ class RealDepthSample(NamedTuple):
     depth: Tensor
     valid: Tensor
     intrinsics: Tensor
-
-
-def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
-    """Fill pixels where ``valid`` is false by repeated averaging of filled neighbours.
-
-    A simple diffusion fill: each pass gives every unfilled pixel that touches a
-    filled one the mean of its filled 3x3 neighbours. It keeps measured pixels
-    untouched and needs no extra dependency; it is meant to give the layers a
-    positive depth everywhere, not to be an accurate inpainting.
-
-    Args:
-        depth: ``(B, 1, H, W)``; values at invalid pixels are ignored.
-        valid: ``(B, 1, H, W)`` bool; every image needs at least one valid pixel.
-
-    Returns:
-        The filled depth, same shape and dtype.
-
-    Example:
-        >>> d = torch.tensor([[[[1.0, 0.0, 3.0]]]])
-        >>> fill_invalid_depth(d, d > 0)
-        tensor([[[[1., 2., 3.]]]])
-    """
-    if valid.shape != depth.shape:
-        raise ValueError(f"valid must have the shape of depth {tuple(depth.shape)}, got {tuple(valid.shape)}")
-    if not bool(valid.flatten(1).any(dim=1).all()):
-        raise ValueError("valid must mark at least one pixel of every image")
-    known = valid.to(depth.dtype)
-    filled = torch.where(valid, depth, torch.zeros_like(depth))
-    kernel = torch.ones(1, 1, 3, 3, dtype=depth.dtype, device=depth.device)
-    while not bool((known > 0).all()):
-        total = F.conv2d(filled * known, kernel, padding=1)
-        count = F.conv2d(known, kernel, padding=1)
-        grow = (known == 0) & (count > 0)
-        filled = torch.where(grow, total / count.clamp_min(1), filled)
-        known = torch.where(grow, torch.ones_like(known), known)
-    return filled
 
 
 def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> RealDepthSample:
