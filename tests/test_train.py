@@ -1,0 +1,202 @@
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from depthnormal.sfm import train as train_module
+from depthnormal.sfm.checkpoint import load_checkpoint, save_checkpoint
+from depthnormal.sfm.cli import main
+from depthnormal.sfm.train import StepBatchSampler, TrainConfig, TrainingDivergedError, train
+
+
+def tiny(tmp_path: Path, **changes) -> TrainConfig:
+    base = TrainConfig(
+        height=32,
+        width=104,
+        train_sequences=2,
+        frames_per_sequence=6,
+        val_sequences=1,
+        net_width=0.125,
+        stage1_steps=6,
+        stage2_steps=4,
+        out_dir=str(tmp_path / "run"),
+        val_every=0,
+        preview_every=0,
+        checkpoint_every=5,
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tmp_path):
+    config = tiny(tmp_path, stage1_steps=40, stage2_steps=10, learning_rate=1e-3, train_sequences=1)
+    result = train(config, progress=False)
+    assert result.steps == 50
+    first, last = sum(result.losses[:5]) / 5, sum(result.losses[35:40]) / 5  # both in stage 1
+    assert last < 0.9 * first
+    run = Path(config.out_dir)
+    assert json.loads((run / "config.json").read_text())["stage1_steps"] == 40
+    rows = (run / "train.csv").read_text().splitlines()
+    assert rows[0].startswith("step,stage,total,photometric")
+    assert len(rows) == 51
+    stages = [int(r.split(",")[1]) for r in rows[1:]]
+    assert stages[:40] == [1] * 40
+    assert stages[40:] == [2] * 10
+    # Stage 1 is Eq. 7: no gradient-matching or normal-smoothness term; stage 2 has them.
+    gradient = [float(r.split(",")[6]) for r in rows[1:]]
+    assert all(g == 0 for g in gradient[:40])
+    assert all(g > 0 for g in gradient[40:])
+    assert (run / "checkpoint.pt").is_file()
+    assert list(run.glob("preview_*.png"))
+    assert set(result.validation) >= {"abs_rel", "a1", "normal_mean"}
+
+
+def test_resume_reproduces_the_uninterrupted_losses(tmp_path):
+    straight = train(tiny(tmp_path / "a"), progress=False)
+    first = train(tiny(tmp_path / "b", stage1_steps=5, stage2_steps=0), progress=False)
+    resumed = train(tiny(tmp_path / "b"), resume=first.checkpoint, progress=False)
+    assert len(straight.losses) == 10
+    assert first.losses + resumed.losses == straight.losses
+    a = load_checkpoint(straight.checkpoint)
+    b = load_checkpoint(resumed.checkpoint)
+    assert a["step"] == b["step"] == 10
+    for key in a["disp_net"]:
+        assert torch.equal(a["disp_net"][key], b["disp_net"][key])
+
+
+def test_resume_refuses_a_different_configuration(tmp_path):
+    first = train(tiny(tmp_path, stage1_steps=2, stage2_steps=0), progress=False)
+    with pytest.raises(ValueError, match="net_width"):
+        train(tiny(tmp_path, net_width=0.25), resume=first.checkpoint, progress=False)
+
+
+def test_interrupted_checkpoint_write_leaves_the_previous_file(tmp_path, monkeypatch):
+    path = tmp_path / "ckpt.pt"
+    save_checkpoint(path, {"step": 1, "weights": torch.ones(3)})
+
+    def broken_save(obj, f, *args, **kwargs):
+        f.write(b"partial bytes")
+        raise KeyboardInterrupt("killed while writing")
+
+    monkeypatch.setattr(torch, "save", broken_save)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(path, {"step": 2, "weights": torch.zeros(3)})
+    monkeypatch.undo()
+    assert load_checkpoint(path)["step"] == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["ckpt.pt"]  # no temporary file left behind
+
+
+def test_nan_guard_names_the_step_and_the_term(tmp_path, monkeypatch):
+    real = train_module.training_step
+
+    def poisoned(*args, **kwargs):
+        total, terms, predictions = real(*args, **kwargs)
+        terms = dict(terms, smoothness=terms["smoothness"] * float("nan"))
+        return total, terms, predictions
+
+    monkeypatch.setattr(train_module, "training_step", poisoned)
+    with pytest.raises(TrainingDivergedError, match=r"step 0: loss term 'smoothness' is nan"):
+        train(tiny(tmp_path), progress=False)
+
+
+def test_step_sampler_is_a_function_of_the_step_and_partitions_ranks():
+    full = StepBatchSampler(20, 2, seed=3, start_step=0, end_step=25, world_size=2)
+    r0 = list(StepBatchSampler(20, 2, seed=3, start_step=0, end_step=25, rank=0, world_size=2))
+    r1 = list(StepBatchSampler(20, 2, seed=3, start_step=0, end_step=25, rank=1, world_size=2))
+    for step in range(25):
+        assert r0[step] == full.indices(step)
+        assert not set(r0[step]) & set(r1[step])
+    epoch0 = sorted(i for step in range(5) for i in r0[step] + r1[step])
+    assert epoch0 == list(range(20))  # one epoch visits every snippet once
+    assert r0[:5] != r0[5:10]  # a new order each epoch
+    with pytest.raises(ValueError, match="fewer than one step"):
+        StepBatchSampler(3, 2, seed=0, start_step=0, end_step=1, world_size=2)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--data", "kitti"], "data_dir"),
+        (["train", "--data", "kitti", "--data-dir", "/nonexistent/prepared"], "train.txt not found"),
+        (["train", "--height", "100"], "multiple of 8"),
+        (["train", "--family", "desert"], "family"),
+        (["train", "--stage1-steps", "0", "--stage2-steps", "0"], "stage1_steps"),
+        (["train", "--smoothness-order", "3"], "smoothness_order"),
+        (["evaluate", "/nonexistent/checkpoint.pt"], "checkpoint not found"),
+    ],
+)
+def test_bad_configurations_stop_with_a_clear_message(argv, message, capsys, tmp_path):
+    assert main([*argv, "--out-dir", str(tmp_path)] if argv[0] == "train" else argv) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "checkpoint.pt").exists()
+
+
+def test_unknown_option_is_an_argparse_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--learning-rate-typo", "1e-3", "--stage1-steps", "1", "--stage2-steps", "0"])
+    assert exc.value.code == 2
+    assert "unrecognized arguments" in capsys.readouterr().err
+
+
+def test_empty_kitti_dataset_stops_before_training(tmp_path, capsys):
+    (tmp_path / "train.txt").write_text("")
+    assert (
+        main(["train", "--data", "kitti", "--data-dir", str(tmp_path), "--out-dir", str(tmp_path / "r")]) == 2
+    )
+    assert "lists no snippets" in capsys.readouterr().err
+
+
+def test_cli_train_then_evaluate_synthetic(tmp_path, capsys):
+    run = tmp_path / "run"
+    args = ["train", "--height", "32", "--width", "104", "--train-sequences", "2",
+            "--frames-per-sequence", "6", "--val-sequences", "1", "--net-width", "0.125",
+            "--stage1-steps", "3", "--stage2-steps", "2", "--out-dir", str(run), "--no-progress",
+            "--no-normal-smoothness", "--layer-alpha", "0"]  # fmt: skip
+    assert main(args) == 0
+    saved = json.loads((run / "config.json").read_text())
+    assert saved["objective"] == {"normal_smoothness": False, "layer_alpha": 0.0}
+    assert main(["evaluate", str(run / "checkpoint.pt"), "--scenes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "| model |" in out
+    assert "| constant (train-set mean) |" in out
+    results = json.loads((run / "eval_synthetic" / "metrics.json").read_text())["results"]
+    assert set(results) == {"model", "constant (train-set mean)"}
+    assert results["model"]["images"] == 2.0
+
+
+WORKER = """
+import hashlib, os, sys
+from depthnormal.sfm.train import TrainConfig, train
+
+config = TrainConfig(height=32, width=104, train_sequences=2, frames_per_sequence=6, val_sequences=1,
+                     net_width=0.125, stage1_steps=3, stage2_steps=2, out_dir=sys.argv[1], val_every=0,
+                     preview_every=0, checkpoint_every=0, batch_size=2)
+result = train(config, progress=False)
+rank = int(os.environ["RANK"])
+models = (result.disp_net, result.pose_net)
+weights = b"".join(p.detach().numpy().tobytes() for m in models for p in m.parameters())
+with open(os.path.join(sys.argv[1], f"rank{rank}.txt"), "w") as f:
+    f.write(hashlib.sha256(weights).hexdigest() + " " + repr(result.losses))
+"""
+
+
+def test_torchrun_two_processes_train_and_agree_on_the_weights(tmp_path):
+    script = tmp_path / "worker.py"
+    script.write_text(WORKER)
+    run = tmp_path / "run"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29561",
+           str(script), str(run)]  # fmt: skip
+    done = subprocess.run(
+        cmd, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    (h0, losses0), (h1, losses1) = ((run / f"rank{r}.txt").read_text().split(" ", 1) for r in (0, 1))
+    assert h0 == h1  # DistributedDataParallel keeps the replicas identical
+    assert losses0 != losses1  # each process trained on its own share of the batches
+    assert (run / "checkpoint.pt").is_file()
