@@ -1,7 +1,13 @@
 """The ``depthnormal`` command line.
 
-Subcommands (more, such as ``train``, ``evaluate`` and ``prepare-kitti``, register the
-same way: a function that adds a parser and one that runs it):
+Subcommands (each registers a parser and the function that runs it):
+
+* ``train`` -- train DispNet and PoseExpNet with the two-stage schedule
+  (:mod:`depthnormal.sfm.train`); every :class:`~depthnormal.sfm.train.TrainConfig`
+  field and every ablation switch of the objective is an option.
+* ``evaluate`` -- depth and normal metrics of a checkpoint on the synthetic
+  held-out scenes, the KITTI Eigen split or a prepared KITTI validation set.
+* ``prepare-kitti`` -- KITTI raw drives to SfMLearner's prepared format.
 
 * ``render`` -- render a synthetic sequence and write a preview panel and the raw arrays::
 
@@ -98,8 +104,10 @@ def _run_render(args: argparse.Namespace) -> int:
     return 0
 
 
-#: Subcommand registrars; each adds a parser whose defaults carry ``run``.
-_COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (_add_render,)
+def _registrars() -> tuple[Callable[[argparse._SubParsersAction], None], ...]:
+    from depthnormal.sfm.commands import add_evaluate, add_prepare_kitti, add_train
+
+    return (add_train, add_evaluate, add_prepare_kitti, _add_render)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -114,10 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
     """
     parser = argparse.ArgumentParser(
         prog="depthnormal",
+        allow_abbrev=False,
         description="depthnormal: self-supervised depth and normals (Yang et al., AAAI 2018).",
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in _COMMANDS:
+    for add in _registrars():
         add(subparsers)
     return parser
 
@@ -139,9 +148,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         wrote ... (1 frames, 8x26)
         0
     """
+    from depthnormal.sfm.commands import report_error
+
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
-    return args.run(args)
+    try:
+        return args.run(args)
+    except (ValueError, FileNotFoundError) as err:
+        # Bad configurations and missing data stop with one clear line, before training.
+        return report_error(args.command, err)
 
 
 if __name__ == "__main__":  # pragma: no cover
