@@ -1,0 +1,166 @@
+"""KITTI tools on KITTI-raw-like and SfMLearner trees written from synthetic scenes."""
+
+import numpy as np
+import pytest
+import torch
+
+from depthnormal.geometry import scale_intrinsics
+from depthnormal.sfm.cli import main
+from depthnormal.sfm.data.kitti import (
+    EIGEN_TEST_SCENES,
+    KittiEigenTest,
+    KittiPrepared,
+    KittiPreparedEvaluation,
+    prepare_kitti,
+    projection_for_size,
+)
+from depthnormal.sfm.data.synthetic import render_sequence
+from depthnormal.sfm.data.writers import write_kitti_raw, write_sfmlearner
+
+H, W = 32, 104
+
+
+@pytest.fixture(scope="module")
+def raw_tree(tmp_path_factory):
+    """Three drives: 0001 and 0003 for training, 0002 (an Eigen test scene) held out."""
+    root = tmp_path_factory.mktemp("raw")
+    sequences = [render_sequence("street", seed, 6, height=H, width=W) for seed in (0, 1, 2)]
+    drives = write_kitti_raw(root, sequences, first_drive=1, hold_frames=[2])
+    return root, sequences, drives
+
+
+def test_eigen_test_scene_list():
+    assert len(EIGEN_TEST_SCENES) == 28
+    assert "2011_09_26_drive_0002" in EIGEN_TEST_SCENES
+    assert "2011_09_26_drive_0001" not in EIGEN_TEST_SCENES
+
+
+def test_prepare_kitti_strips_intrinsics_splits_and_exclusions(raw_tree, tmp_path):
+    root, sequences, drives = raw_tree
+    out = tmp_path / "prepared"
+    summary = prepare_kitti(root, out, height=H, width=W, val_fraction=0.3, image_format="png")
+    assert summary.skipped_test_drives == ["2011_09_26_drive_0002"]
+    assert summary.folders == ["2011_09_26_drive_0001_sync_02", "2011_09_26_drive_0003_sync_02"]
+    # Each drive holds 7 frames (frame 2 written twice, the copy at zero speed); 5 targets,
+    # of which the static copy is left out.
+    assert summary.skipped_static == 2
+    assert summary.train + summary.val == 2 * 4
+    train = (out / "train.txt").read_text().split("\n")[:-1]
+    val = (out / "val.txt").read_text().split("\n")[:-1]
+    assert not set(train) & set(val)
+    assert len(val) >= 1
+    # Strips hold source, target, source side by side in time order; cam.txt holds K.
+    folder, frame = train[0].split()
+    drive = next(d for d in drives if d.path.name in folder)
+    seq = sequences[int(drive.path.name[-9:-5]) - 1]
+    t = int(frame)
+    data = KittiPrepared(out, "train")
+    item = data[0]
+    assert item["target"].shape == (3, H, W)
+    assert item["sources"].shape == (2, 3, H, W)
+    source_frames = [drive.frames[t - 1], drive.frames[t + 1]]
+    assert torch.allclose(item["target"], seq.images[drive.frames[t]], atol=1 / 255 + 1e-6)
+    for k, f in enumerate(source_frames):
+        assert torch.allclose(item["sources"][k], seq.images[f], atol=1 / 255 + 1e-6)
+    assert torch.allclose(item["intrinsics"], seq.intrinsics.float(), atol=1e-4)
+
+
+def test_prepare_kitti_rescales_intrinsics_and_validation_ground_truth(raw_tree, tmp_path):
+    root, sequences, drives = raw_tree
+    out = tmp_path / "half"
+    prepare_kitti(root, out, height=H // 2, width=W // 2, val_fraction=0.5)
+    data = KittiPrepared(out, "train")
+    expected = scale_intrinsics(sequences[0].intrinsics.float(), 2.0)
+    assert torch.allclose(data[0]["intrinsics"], expected, atol=1e-4)
+    # The validation ground truth at the output size: the Velodyne depth of points that land
+    # on a pixel of the half-size image, against a render at that size.
+    evaluation = KittiPreparedEvaluation(out, "val")
+    item = evaluation[0]
+    folder, frame = evaluation.snippets.items[evaluation.indices[0]]
+    drive = next(d for d in drives if d.path.name in folder)
+    seq = sequences[int(drive.path.name[-9:-5]) - 1]
+    small = render_sequence("street", seq.seed, 6, height=H // 2, width=W // 2, intrinsics=expected.double())
+    truth = small.depth[drive.frames[int(frame)]]
+    mask = item["valid"]
+    assert int(mask.sum()) > 20
+    rel = ((item["depth"][mask] - truth[mask]).abs() / truth[mask]).numpy()
+    # A laser point lands within half a pixel of a pixel centre: at 16 x 52 pixels that
+    # offset alone changes the depth of the ground by a few per cent.
+    assert np.median(rel) < 0.05
+    assert bool((item["depth"][~mask] == 0).all())
+
+
+def test_projection_for_size_matches_the_resize_rule():
+    g = np.random.default_rng(0)
+    K = np.array([[120.0, 0, 51.3, 0], [0, 118.0, 15.2, 0], [0, 0, 1, 0]])
+    K[0, 3] = 120.0 * 0.06  # a baseline term, as KITTI's camera 2
+    points = np.c_[g.uniform(-3, 3, (50, 2)), g.uniform(2, 30, 50), np.ones(50)]
+    full = points @ K.T
+    small = points @ projection_for_size(K, (32, 104), (16, 52)).T
+    np.testing.assert_allclose(small[:, 2], full[:, 2])  # depth unchanged
+    np.testing.assert_allclose(small[:, 0] / small[:, 2], (full[:, 0] / full[:, 2] + 0.5) * 0.5 - 0.5)
+    np.testing.assert_allclose(small[:, 1] / small[:, 2], (full[:, 1] / full[:, 2] + 0.5) * 0.5 - 0.5)
+    # For the intrinsics block it is the library's scale_intrinsics.
+    expected = scale_intrinsics(torch.from_numpy(K[:, :3]), 2.0).numpy()
+    np.testing.assert_allclose(projection_for_size(K, (32, 104), (16, 52))[:, :3], expected)
+
+
+def test_sfmlearner_tree_from_the_writer_loads(tmp_path):
+    seqs = [render_sequence("room", s, 4, height=H, width=W) for s in (0, 1)]
+    lines = write_sfmlearner(tmp_path, seqs, val_fraction=0.5, image_format="png")
+    train = KittiPrepared(tmp_path, "train", size=(H // 2, W // 2))
+    item = train[0]
+    assert len(train) == len(lines["train"])
+    assert item["target"].shape == (3, H // 2, W // 2)
+    assert torch.allclose(item["intrinsics"], scale_intrinsics(seqs[0].intrinsics.float(), 2.0), atol=1e-4)
+
+
+def test_eigen_ground_truth_is_the_rendered_depth_at_laser_pixels(raw_tree, tmp_path):
+    root, sequences, drives = raw_tree
+    lines = [f"2011_09_26/2011_09_26_drive_0002_sync/image_02/data/{i:010d}.png" for i in (1, 3)]
+    lines.append("2011_09_26/2011_09_26_drive_0002_sync 0000000004")  # the other list format
+    test_set = KittiEigenTest(root, lines)
+    assert len(test_set) == 3
+    seq, drive = sequences[1], drives[1]
+    for index, written in enumerate((1, 3, 4)):
+        item = test_set[index]
+        truth = seq.depth[drive.frames[written]]
+        mask = item["valid"]
+        assert int(mask.sum()) > 50
+        assert torch.allclose(item["depth"][mask], truth[mask].float(), rtol=1e-5)
+        assert torch.allclose(item["image"], seq.images[drive.frames[written]], atol=1 / 255 + 1e-6)
+        # Normals of the inpainted sparse ground truth, as the paper builds them (their accuracy
+        # at a realistic size is measured in test_inpaint.py).
+        assert torch.allclose(item["normals"].norm(dim=0), torch.ones(H, W), atol=1e-5)
+
+
+def test_cli_prepare_train_and_evaluate_on_kitti_trees(raw_tree, tmp_path, capsys):
+    root, _, _ = raw_tree
+    prepared = tmp_path / "prepared"
+    assert main(["prepare-kitti", str(root), str(prepared), "--height", str(H), "--width", str(W),
+                 "--val-fraction", "0.5"]) == 0  # fmt: skip
+    assert "Eigen test drives" in capsys.readouterr().out
+    run = tmp_path / "run"
+    assert main(["train", "--data", "kitti", "--data-dir", str(prepared), "--height", str(H),
+                 "--width", str(W), "--net-width", "0.125", "--stage1-steps", "2", "--stage2-steps", "1",
+                 "--batch-size", "2", "--out-dir", str(run), "--no-progress"]) == 0  # fmt: skip
+    file_list = tmp_path / "eigen.txt"
+    file_list.write_text("2011_09_26/2011_09_26_drive_0002_sync/image_02/data/0000000001.png\n")
+    assert main(["evaluate", str(run / "checkpoint.pt"), "--data", "kitti-eigen", "--data-dir", str(root),
+                 "--file-list", str(file_list), "--no-baseline"]) == 0  # fmt: skip
+    assert (
+        main(["evaluate", str(run / "checkpoint.pt"), "--data", "kitti-val", "--data-dir", str(prepared)])
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert out.count("| model |") == 2
+    assert (run / "eval_kitti-eigen" / "metrics.md").is_file()
+
+
+def test_prepare_kitti_bad_inputs(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no KITTI drives"):
+        prepare_kitti(tmp_path, tmp_path / "out")
+    with pytest.raises(ValueError, match="sequence_length"):
+        prepare_kitti(tmp_path, tmp_path / "out", sequence_length=4)
+    with pytest.raises(FileNotFoundError, match=r"train\.txt not found"):
+        KittiPrepared(tmp_path)
