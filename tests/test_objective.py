@@ -172,3 +172,40 @@ def test_bad_inputs(kwargs, name):
 def test_bad_config(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ObjectiveConfig(**kwargs)
+
+
+def test_normalised_smoothness_ignores_the_scale_of_the_map():
+    # Disparity smoothness of order 2 is linear in the disparity, so without the
+    # normalisation doubling the depth halves the term; with it, the term is unchanged.
+    target, sources, depth, poses = scene()
+    g = torch.Generator().manual_seed(1)
+    bumpy = depth * (1 + 0.1 * torch.rand(depth.shape, generator=g, dtype=torch.float64))
+    for normalise, expected_ratio in ((False, 0.5), (True, 1.0)):
+        loss = DepthNormalLoss(ObjectiveConfig(depth_normal=False, normalise_smoothness=normalise))
+        _, near = loss(target, sources, pyramid(bumpy), poses, K)
+        _, far = loss(target, sources, pyramid(2 * bumpy), poses, K)
+        ratio = far["smoothness"] / near["smoothness"]
+        assert torch.isclose(ratio, torch.tensor(expected_ratio, dtype=torch.float64), rtol=1e-9), normalise
+
+
+def test_mask_invalid_averages_over_the_warp_valid_pixels_only():
+    from depthnormal import inverse_warp
+    from depthnormal.losses import photometric_loss
+
+    target, sources, depth, poses = scene()
+    config = ObjectiveConfig(depth_normal=False, smoothness_weight=0.0)
+    invalid_somewhere = False
+    expected = {True: 0.0, False: 0.0}
+    for s in range(2):
+        warped, valid = inverse_warp(sources[:, s], depth, poses[:, s], K)
+        invalid_somewhere |= bool((~valid).any())
+        expected[True] += float(photometric_loss(warped, target, valid=valid))
+        # Unmasked, the zeros the warp leaves outside the source image count in full.
+        expected[False] += float((warped - target).abs().mean())
+    assert invalid_somewhere
+    for mask in (True, False):
+        _, terms = DepthNormalLoss(dataclasses.replace(config, mask_invalid=mask))(
+            target, sources, [depth], poses, K
+        )
+        assert abs(float(terms["photometric"]) - expected[mask]) < 1e-12, mask
+    assert expected[False] > 2 * expected[True]

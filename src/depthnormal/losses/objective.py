@@ -30,13 +30,14 @@ smoothness acts on disparity :math:`1 / D` (``smooth_disparity``) and its weight
 halves at each coarser scale (``scale_decay``); images are resized to each scale
 with area averaging (``align_corners=False`` semantics, matched by
 :func:`~depthnormal.geometry.scale_intrinsics`); photometric and gradient terms
-count only pixels that :func:`~depthnormal.geometry.inverse_warp` marks valid.
+average over the pixels that :func:`~depthnormal.geometry.inverse_warp` marks
+valid (``mask_invalid``; see :class:`ObjectiveConfig` for why not over all pixels).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields, replace
 
 import torch
 import torch.nn.functional as F
@@ -74,8 +75,20 @@ class ObjectiveConfig:
         gradient_weight: :math:`\lambda_g`; None means :math:`\lambda_s` (paper).
         smoothness_order: order of the depth smoothness (paper: 2).
         smooth_disparity: smooth :math:`1 / D` rather than :math:`D`.
+        normalise_smoothness: divide the smoothed map by its per-image mean first, so
+            that the smoothness term cannot be lowered by shrinking the whole map (the
+            mean-normalised disparity of Wang et al., 2018 / monodepth2; an extension,
+            off in the paper's configuration).
         scale_decay: divide :math:`\lambda_s` by :math:`2^l` at scale :math:`l`.
         ssim_weight: SSIM share of the photometric term (0: the paper's L1).
+        mask_invalid: average the photometric and gradient terms over the pixels that
+            :func:`~depthnormal.geometry.inverse_warp` marks valid (the default). Off,
+            every pixel counts and those the warp cannot fill compare against its zeros,
+            as a literal reading of Eq. 2 and SfMLearner's code do; that biases depth
+            towards keeping points in view: on synthetic street snippets with the true
+            poses, a constant depth then scores lower than the true depth
+            (``benchmarks`` / tests measure it), while with the mask the true depth is
+            the clear minimum.
         neighbours: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
     """
@@ -90,8 +103,10 @@ class ObjectiveConfig:
     gradient_weight: float | None = None
     smoothness_order: int = 2
     smooth_disparity: bool = True
+    normalise_smoothness: bool = False
     scale_decay: bool = True
     ssim_weight: float = 0.0
+    mask_invalid: bool = True
     neighbours: int = 8
     max_ratio: float = 2.0
 
@@ -116,6 +131,34 @@ class ObjectiveConfig:
     def to_dict(self) -> dict[str, object]:
         """The configuration as a plain dict (for logs and checkpoints)."""
         return asdict(self)
+
+    def effective(self) -> ObjectiveConfig:
+        """The same objective with the options it ignores reset to their defaults.
+
+        Without the d-n layers (``depth_normal=False``, Eq. 7) the layer and normal
+        options have no effect, so two configurations compute the same loss exactly
+        when their ``effective()`` forms are equal; the trainer uses this to let runs
+        that differ only in stage 2 share their stage 1.
+
+        Example:
+            >>> a = ObjectiveConfig(depth_normal=False, layer_alpha=0.0)
+            >>> a.effective() == ObjectiveConfig(depth_normal=False).effective()
+            True
+            >>> ObjectiveConfig(layer_alpha=0.0).effective() == ObjectiveConfig().effective()
+            False
+        """
+        if self.depth_normal:
+            return self
+        unused = (
+            "layer_alpha",
+            "neighbours",
+            "max_ratio",
+            "normal_smoothness",
+            "normal_weight",
+            "gradient_weight",
+        )
+        defaults = {f.name: f.default for f in fields(self) if f.name in unused}
+        return replace(self, **defaults)
 
 
 def _resize(x: Tensor, size: tuple[int, int]) -> Tensor:
@@ -224,6 +267,8 @@ class DepthNormalLoss(nn.Module):
             for s in range(n_src):
                 source = _resize(sources[:, s], size)
                 warped, valid = inverse_warp(source, warp_depth, poses[:, s], k)
+                if not cfg.mask_invalid:
+                    valid = None  # invalid pixels keep the warp's zeros and count in full
                 weight = None if masks is None else masks[:, s : s + 1]
                 terms["photometric"] = terms["photometric"] + photometric_loss(
                     warped, image, weight=weight, valid=valid, ssim_weight=cfg.ssim_weight
@@ -234,6 +279,8 @@ class DepthNormalLoss(nn.Module):
                     )
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
+            if cfg.normalise_smoothness:
+                smoothed = smoothed / smoothed.mean(dim=(1, 2, 3), keepdim=True)
             terms["smoothness"] = terms["smoothness"] + (cfg.smoothness_weight / decay) * smoothness_loss(
                 smoothed, image, order=cfg.smoothness_order, alpha=cfg.smoothness_alpha
             )
