@@ -55,6 +55,19 @@ def test_posenet_shapes_scale_and_gradients():
     assert none is None
 
 
+def test_translation_scale_scales_the_translations_only():
+    torch.manual_seed(3)
+    paper = PoseExpNet(num_sources=2, width=0.25)
+    larger = PoseExpNet(num_sources=2, width=0.25, translation_scale=0.1)
+    larger.load_state_dict(paper.state_dict())  # the scale is configuration, not a weight
+    target, sources = torch.rand(1, 3, 32, 104), torch.rand(1, 2, 3, 32, 104)
+    with torch.no_grad():
+        a, _ = paper(target, sources)
+        b, _ = larger(target, sources)
+    torch.testing.assert_close(b[..., :3], 10 * a[..., :3])
+    torch.testing.assert_close(b[..., 3:], a[..., 3:])
+
+
 def test_posenet_depends_on_the_source_order():
     torch.manual_seed(3)
     net = PoseExpNet(width=0.25)
@@ -79,3 +92,5 @@ def test_bad_inputs():
         DispNet(0.0)
     with pytest.raises(ValueError, match="num_sources"):
         PoseExpNet(num_sources=0)
+    with pytest.raises(ValueError, match="translation_scale"):
+        PoseExpNet(translation_scale=0.0)

@@ -15,8 +15,9 @@ Both follow SfMLearner (Zhou et al., 2017), which the paper adopts unchanged:
   parametrisation), and a decoder of transposed convolutions giving one
   explainability logit per source view at four scales.
 
-All convolutions but the prediction layers are followed by ReLU; no batch
-normalisation (the paper found none helpful). Weights are Xavier-initialised with
+Both networks map their input images from ``[0, 1]`` to ``[-1, 1]`` first, as
+SfMLearner's preprocessing does. All convolutions but the prediction layers are
+followed by ReLU; no batch normalisation (the paper found none helpful). Weights are Xavier-initialised with
 zero biases, as in SfMLearner. ``width`` multiplies every channel count, for
 small CPU runs; at ``width=1`` the two networks have the parameter counts given
 by :func:`count_parameters` (the paper quotes 34 million in total).
@@ -159,7 +160,7 @@ class DispNet(nn.Module):
         """Disparities at four scales, finest first."""
         _check_input(image, 3, "image")
         features = []
-        x = image
+        x = 2.0 * image - 1.0
         for stage in self.encoder:
             x = stage(x)
             features.append(x)
@@ -187,6 +188,10 @@ class PoseExpNet(nn.Module):
         num_sources: source frames per snippet ``S`` (2 for 3-frame snippets).
         width: channel multiplier.
         explainability: also predict explainability logits.
+        translation_scale: factor on the translation outputs (SfMLearner and the
+            paper: 0.01, like the rotation's). Monocular depth and translation share
+            one unknown scale, and this factor sets how fast the translation can grow
+            against the depth's initial ``1 / 5.01``; see :class:`~depthnormal.sfm.train.TrainConfig`.
 
     Shape:
         - target ``(B, 3, H, W)``, sources ``(B, S, 3, H, W)``, ``H, W`` multiples of 8.
@@ -202,8 +207,16 @@ class PoseExpNet(nn.Module):
         ((1, 2, 6), [(1, 2, 64, 208), (1, 2, 32, 104), (1, 2, 16, 52), (1, 2, 8, 26)])
     """
 
-    def __init__(self, num_sources: int = 2, width: float = 1.0, explainability: bool = True) -> None:
+    def __init__(
+        self,
+        num_sources: int = 2,
+        width: float = 1.0,
+        explainability: bool = True,
+        translation_scale: float = 0.01,
+    ) -> None:
         super().__init__()
+        if not translation_scale > 0:
+            raise ValueError(f"translation_scale must be positive, got {translation_scale}")
         if not (isinstance(num_sources, int) and num_sources >= 1):
             raise ValueError(f"num_sources must be a positive int, got {num_sources!r}")
         if not width > 0:
@@ -211,6 +224,9 @@ class PoseExpNet(nn.Module):
         self.num_sources = num_sources
         self.width = width
         self.explainability = explainability
+        self.register_buffer(
+            "output_scale", torch.tensor([translation_scale] * 3 + [0.01] * 3), persistent=False
+        )
         enc = [_channels(c, width) for c in (16, 32, 64, 128, 256, 256, 256)]
         kernels = (7, 5, 3, 3, 3, 3, 3)
         self.encoder = nn.ModuleList()
@@ -237,12 +253,12 @@ class PoseExpNet(nn.Module):
             raise ValueError(
                 f"sources must have shape ({b}, {self.num_sources}, 3, {h}, {w}), got {tuple(sources.shape)}"
             )
-        x = torch.cat([target, sources.flatten(1, 2)], dim=1)
+        x = 2.0 * torch.cat([target, sources.flatten(1, 2)], dim=1) - 1.0
         features = []
         for stage in self.encoder:
             x = stage(x)
             features.append(x)
-        pose = 0.01 * self.pose(x).mean(dim=(2, 3)).view(b, self.num_sources, 6)
+        pose = self.pose(x).mean(dim=(2, 3)).view(b, self.num_sources, 6) * self.output_scale
         if not self.explainability:
             return pose, None
         y = features[4]
