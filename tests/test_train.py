@@ -8,9 +8,11 @@ from pathlib import Path
 import pytest
 import torch
 
+from depthnormal.losses import ObjectiveConfig
 from depthnormal.sfm import train as train_module
 from depthnormal.sfm.checkpoint import load_checkpoint, save_checkpoint
-from depthnormal.sfm.cli import main
+from depthnormal.sfm.cli import build_parser, main
+from depthnormal.sfm.commands import config_from_args
 from depthnormal.sfm.train import StepBatchSampler, TrainConfig, TrainingDivergedError, train
 
 
@@ -33,23 +35,25 @@ def tiny(tmp_path: Path, **changes) -> TrainConfig:
 
 
 def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tmp_path):
-    config = tiny(tmp_path, stage1_steps=40, stage2_steps=10, learning_rate=1e-3, train_sequences=1)
+    # The loss first rises for a few steps (near-identity warps sample every source at
+    # pixel centres, kinks of the bilinear interpolant, so first steps overshoot), then falls.
+    config = tiny(tmp_path, stage1_steps=60, stage2_steps=10, learning_rate=1e-3, train_sequences=1)
     result = train(config, progress=False)
-    assert result.steps == 50
-    first, last = sum(result.losses[:5]) / 5, sum(result.losses[35:40]) / 5  # both in stage 1
+    assert result.steps == 70
+    first, last = sum(result.losses[:5]) / 5, sum(result.losses[55:60]) / 5  # both in stage 1
     assert last < 0.9 * first
     run = Path(config.out_dir)
-    assert json.loads((run / "config.json").read_text())["stage1_steps"] == 40
+    assert json.loads((run / "config.json").read_text())["stage1_steps"] == 60
     rows = (run / "train.csv").read_text().splitlines()
     assert rows[0].startswith("step,stage,total,photometric")
-    assert len(rows) == 51
+    assert len(rows) == 71
     stages = [int(r.split(",")[1]) for r in rows[1:]]
-    assert stages[:40] == [1] * 40
-    assert stages[40:] == [2] * 10
+    assert stages[:60] == [1] * 60
+    assert stages[60:] == [2] * 10
     # Stage 1 is Eq. 7: no gradient-matching or normal-smoothness term; stage 2 has them.
     gradient = [float(r.split(",")[6]) for r in rows[1:]]
-    assert all(g == 0 for g in gradient[:40])
-    assert all(g > 0 for g in gradient[40:])
+    assert all(g == 0 for g in gradient[:60])
+    assert all(g > 0 for g in gradient[60:])
     assert (run / "checkpoint.pt").is_file()
     assert list(run.glob("preview_*.png"))
     assert set(result.validation) >= {"abs_rel", "a1", "normal_mean"}
@@ -72,6 +76,23 @@ def test_resume_refuses_a_different_configuration(tmp_path):
     first = train(tiny(tmp_path, stage1_steps=2, stage2_steps=0), progress=False)
     with pytest.raises(ValueError, match="net_width"):
         train(tiny(tmp_path, net_width=0.25), resume=first.checkpoint, progress=False)
+
+
+def test_ablations_can_share_stage_one_exactly(tmp_path):
+    ablation = {**TrainConfig().objective, "layer_alpha": 0.0, "normal_smoothness": False}
+    straight = train(tiny(tmp_path / "a", objective=ablation), progress=False)
+    shared = train(tiny(tmp_path / "b", stage2_steps=0), progress=False)  # the default objective
+    forked = train(tiny(tmp_path / "c", objective=ablation), resume=shared.checkpoint, progress=False)
+    assert shared.losses + forked.losses == straight.losses
+    # Options that act in stage 1, or a checkpoint already in stage 2, may not change.
+    with pytest.raises(ValueError, match="objective"):
+        train(
+            tiny(tmp_path / "d", objective={**ablation, "smoothness_alpha": 0.0}),
+            resume=shared.checkpoint,
+            progress=False,
+        )
+    with pytest.raises(ValueError, match="objective"):
+        train(tiny(tmp_path / "e", stage1_steps=3), resume=forked.checkpoint, progress=False)
 
 
 def test_interrupted_checkpoint_write_leaves_the_previous_file(tmp_path, monkeypatch):
@@ -160,7 +181,13 @@ def test_cli_train_then_evaluate_synthetic(tmp_path, capsys):
             "--no-normal-smoothness", "--layer-alpha", "0"]  # fmt: skip
     assert main(args) == 0
     saved = json.loads((run / "config.json").read_text())
-    assert saved["objective"] == {"normal_smoothness": False, "layer_alpha": 0.0}
+    assert saved["objective"] == {
+        "ssim_weight": 0.85,  # the quick recipe's ...
+        "smoothness_weight": 0.01,
+        "normal_weight": 0.02,
+        "normal_smoothness": False,  # ... and the command line's
+        "layer_alpha": 0.0,
+    }
     assert main(["evaluate", str(run / "checkpoint.pt"), "--scenes", "2"]) == 0
     out = capsys.readouterr().out
     assert "| model |" in out
@@ -200,3 +227,36 @@ def test_torchrun_two_processes_train_and_agree_on_the_weights(tmp_path):
     assert h0 == h1  # DistributedDataParallel keeps the replicas identical
     assert losses0 != losses1  # each process trained on its own share of the batches
     assert (run / "checkpoint.pt").is_file()
+
+
+def test_recipes_give_the_paper_and_the_quick_settings():
+    quick, paper = TrainConfig(), TrainConfig.from_recipe("paper")
+    assert TrainConfig.from_recipe("quick") == quick
+    assert (paper.height, paper.width, paper.net_width, paper.batch_size) == (128, 416, 1.0, 4)
+    assert (paper.learning_rate, paper.beta1, paper.beta2) == (2e-4, 0.9, 0.999)
+    # The paper's objective is ObjectiveConfig's defaults; the quick one adds SSIM.
+    assert paper.objective_config(2) == ObjectiveConfig()
+    assert quick.objective_config(2).ssim_weight == 0.85
+    assert paper.objective_config(1).depth_normal is False
+    merged = TrainConfig.from_recipe("quick", objective={"layer_alpha": 0.0}, stage1_steps=7)
+    assert merged.objective == {
+        "ssim_weight": 0.85,
+        "smoothness_weight": 0.01,
+        "normal_weight": 0.02,
+        "layer_alpha": 0.0,
+    }
+    assert merged.stage1_steps == 7
+    with pytest.raises(ValueError, match="recipe"):
+        TrainConfig.from_recipe("fast")
+
+
+def test_cli_recipe_then_config_then_options(tmp_path):
+    parser = build_parser()
+    paper = config_from_args(parser.parse_args(["train", "--recipe", "paper", "--ssim-weight", "0.5"]))
+    assert (paper.height, paper.net_width, paper.learning_rate) == (128, 1.0, 2e-4)
+    assert paper.objective == {"ssim_weight": 0.5}
+    saved = tmp_path / "config.json"
+    saved.write_text(TrainConfig.from_recipe("paper", stage1_steps=11).to_json())
+    # A saved config is complete: it replaces the (default) quick recipe, options override it.
+    loaded = config_from_args(parser.parse_args(["train", "--config", str(saved), "--stage2-steps", "3"]))
+    assert loaded == TrainConfig.from_recipe("paper", stage1_steps=11, stage2_steps=3)

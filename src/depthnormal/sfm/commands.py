@@ -20,7 +20,7 @@ from typing import Any
 import torch
 
 from depthnormal.losses.objective import ObjectiveConfig
-from depthnormal.sfm.train import TrainConfig
+from depthnormal.sfm.train import RECIPES, TrainConfig
 
 __all__ = ["add_evaluate", "add_prepare_kitti", "add_train", "run_evaluate", "run_prepare_kitti", "run_train"]
 
@@ -31,14 +31,16 @@ def _flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def _add_dataclass_options(parser: argparse.ArgumentParser, cls: type, prefix: str, skip: set[str]) -> None:
+def _add_dataclass_options(
+    parser: argparse._ActionsContainer, cls: type, prefix: str, skip: set[str], shown: dict[str, Any]
+) -> None:
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
         kind = hints[f.name]
         dest = prefix + f.name
-        default_text = f.default if f.default is not dataclasses.MISSING else None
+        default_text = shown.get(f.name, f.default if f.default is not dataclasses.MISSING else None)
         if kind is bool:
             parser.add_argument(
                 _flag(f.name), dest=dest, action=argparse.BooleanOptionalAction, default=None,
@@ -65,21 +67,34 @@ def add_train(subparsers: argparse._SubParsersAction) -> None:
             "objective for --stage2-steps. Defaults run on the built-in synthetic street scenes."
         ),
     )
-    p.add_argument("--config", type=Path, help="a config.json to start from (options override it)")
+    p.add_argument(
+        "--recipe",
+        choices=sorted(RECIPES),
+        default="quick",
+        help="the settings to start from: 'quick' (default; the main job, ~10 min on a 2-core CPU) "
+        "or 'paper' (full-width networks at 128x416, the paper's objective and learning rate)",
+    )
+    p.add_argument("--config", type=Path, help="a config.json to start from instead (options override it)")
     p.add_argument("--resume", type=Path, help="a checkpoint to continue from")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run = p.add_argument_group("run options (TrainConfig)")
-    _add_dataclass_options(run, TrainConfig, "train_", _TRAIN_SKIP)
-    objective = p.add_argument_group("objective options (ObjectiveConfig; the Table 1 switches)")
-    _add_dataclass_options(objective, ObjectiveConfig, "objective_", set())
+    quick = TrainConfig()
+    run = p.add_argument_group("run options (TrainConfig; defaults of the quick recipe)")
+    _add_dataclass_options(run, TrainConfig, "train_", _TRAIN_SKIP, {})
+    objective = p.add_argument_group(
+        "objective options (ObjectiveConfig; the Table 1 switches)",
+        "Defaults of the quick recipe; --recipe paper uses ObjectiveConfig's own, the paper's.",
+    )
+    _add_dataclass_options(objective, ObjectiveConfig, "objective_", set(), quick.objective)
     p.set_defaults(run=run_train)
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
     """The :class:`TrainConfig` described by parsed ``train`` arguments."""
-    values: dict[str, Any] = {}
+    # Precedence: the recipe, then a saved config.json (complete, so it replaces the
+    # recipe), then each option given on the command line.
+    values: dict[str, Any] = dataclasses.asdict(TrainConfig.from_recipe(getattr(args, "recipe", "quick")))
     if args.config is not None:
-        values = json.loads(Path(args.config).read_text())
+        values.update(json.loads(Path(args.config).read_text()))
     objective = dict(values.get("objective", {}))
     for key, value in vars(args).items():
         if value is None:

@@ -7,6 +7,21 @@ the paper's :math:`\beta_1 = 0.9` and :math:`\beta_2 = 0.999` (the paper prints
 0.000, a typo), batch 4, learning rate :math:`2 \times 10^{-4}` as in the authors'
 code (the paper's :math:`2 \times 10^{-3}` is likely another typo).
 
+**Two recipes.** :data:`RECIPES` names two complete settings. ``"quick"`` (the
+:class:`TrainConfig` defaults and the main job's) trains width-0.25 networks at
+64×208 on the synthetic street scenes in about ten minutes on a 2-core CPU; to
+learn anything in so few steps it uses learning rate :math:`10^{-3}`, an SSIM +
+L1 photometric term (SSIM share 0.85), and the paper's regularisers scaled by
+1/50 with their ratios kept (:math:`\lambda_s = 0.01`, :math:`\lambda_n = 0.02`,
+:math:`\lambda_g = \lambda_s`). With the paper's weights the disparity
+smoothness saturates the disparity sigmoid within a few hundred steps (depth
+pinned at its floor, no better than a constant), and :math:`\lambda_n = 1`
+flattens the normals at the start of stage 2 at the cost of the depth (measured;
+see the *Training on the synthetic scenes* tutorial). ``"paper"`` is the paper's
+configuration: full-width networks at 128×416, learning rate
+:math:`2 \times 10^{-4}`, the paper's objective, and stage lengths of 5 + 1
+KITTI epochs (about 40 000 snippets at batch 4).
+
 Everything a run needs is in :class:`TrainConfig`, saved as ``config.json`` in the
 run directory. The run writes ``train.csv`` (every step's loss terms),
 ``val.csv`` (validation depth and normal metrics), preview PNGs, TensorBoard
@@ -46,16 +61,56 @@ from depthnormal.losses.objective import TERMS, DepthNormalLoss, ObjectiveConfig
 from depthnormal.sfm.checkpoint import capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
 from depthnormal.sfm.models import DispNet, PoseExpNet, check_image_size, disparity_to_depth
 
-__all__ = ["StepBatchSampler", "TrainConfig", "TrainResult", "TrainingDivergedError", "train"]
+__all__ = [
+    "RECIPES",
+    "StepBatchSampler",
+    "TrainConfig",
+    "TrainResult",
+    "TrainingDivergedError",
+    "build_datasets",
+    "build_models",
+    "train",
+    "training_step",
+]
 
 
 class TrainingDivergedError(RuntimeError):
     """A loss term became NaN or infinite; the message names the step and the term."""
 
 
+def _quick_objective() -> dict[str, Any]:
+    return {"ssim_weight": 0.85, "smoothness_weight": 0.01, "normal_weight": 0.02}
+
+
+RECIPES: dict[str, dict[str, Any]] = {
+    "quick": {},
+    "paper": {
+        "height": 128,
+        "width": 416,
+        "net_width": 1.0,
+        "learning_rate": 2e-4,
+        "stage1_steps": 50_000,
+        "stage2_steps": 10_000,
+        "objective": {},
+        "val_every": 5000,
+        "preview_every": 5000,
+        "checkpoint_every": 5000,
+        "log_every": 100,
+    },
+}
+"""Named complete settings: :class:`TrainConfig` fields that differ from its defaults.
+
+``"quick"`` is the defaults themselves (the main job); ``"paper"`` the paper's
+configuration. ``TrainConfig.from_recipe(name, **overrides)`` builds one.
+"""
+
+
 @dataclass
 class TrainConfig:
     """Everything a training run depends on (saved as ``config.json``).
+
+    The defaults are the ``"quick"`` recipe of :data:`RECIPES` (the main job);
+    :meth:`from_recipe` gives the paper's.
 
     Attributes:
         data: ``"synthetic"`` (the built-in scenes) or ``"kitti"`` (SfMLearner's
@@ -71,6 +126,8 @@ class TrainConfig:
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
         explainability: predict explainability masks.
+        translation_scale: factor on PoseExpNet's translation outputs (the paper's
+            0.01 in the ``"paper"`` recipe).
         batch_size: snippets per step and process.
         learning_rate: Adam learning rate.
         beta1: Adam beta 1.
@@ -105,16 +162,17 @@ class TrainConfig:
     width: int = 208
     net_width: float = 0.25
     explainability: bool = True
+    translation_scale: float = 0.01
     batch_size: int = 4
-    learning_rate: float = 2e-4
+    learning_rate: float = 1e-3
     beta1: float = 0.9
     beta2: float = 0.999
     adam_eps: float = 1e-8
-    stage1_steps: int = 2000
-    stage2_steps: int = 500
+    stage1_steps: int = 1800
+    stage2_steps: int = 600
     max_minutes: float | None = None
     seed: int = 0
-    objective: dict[str, Any] = field(default_factory=dict)
+    objective: dict[str, Any] = field(default_factory=_quick_objective)
     out_dir: str = "runs/main"
     log_every: int = 25
     val_every: int = 500
@@ -165,6 +223,26 @@ class TrainConfig:
     def to_json(self) -> str:
         """The configuration as JSON."""
         return json.dumps(dataclasses.asdict(self), indent=2, sort_keys=True)
+
+    @classmethod
+    def from_recipe(cls, name: str, **overrides: Any) -> TrainConfig:
+        """The configuration of a named recipe of :data:`RECIPES`, with overrides.
+
+        An ``objective`` override is merged into the recipe's objective options.
+
+        Example:
+            >>> TrainConfig.from_recipe("paper").net_width
+            1.0
+            >>> TrainConfig.from_recipe("paper", objective={"ssim_weight": 0.85}).objective
+            {'ssim_weight': 0.85}
+        """
+        if name not in RECIPES:
+            raise ValueError(f"recipe must be one of {sorted(RECIPES)}, got {name!r}")
+        values = {k: (dict(v) if isinstance(v, dict) else v) for k, v in RECIPES[name].items()}
+        objective = {**values.get("objective", _quick_objective()), **overrides.pop("objective", {})}
+        values.update(overrides)
+        values["objective"] = objective
+        return cls.from_dict(values)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> TrainConfig:
@@ -277,7 +355,10 @@ def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
     torch.manual_seed(config.seed)
     disp = DispNet(width=config.net_width)
     pose = PoseExpNet(
-        num_sources=config.sequence_length - 1, width=config.net_width, explainability=config.explainability
+        num_sources=config.sequence_length - 1,
+        width=config.net_width,
+        explainability=config.explainability,
+        translation_scale=config.translation_scale,
     )
     return disp, pose
 
@@ -352,15 +433,26 @@ def _unwrap(module: nn.Module) -> nn.Module:
 
 
 def train(
-    config: TrainConfig, *, resume: str | os.PathLike[str] | None = None, progress: bool = True
+    config: TrainConfig,
+    *,
+    resume: str | os.PathLike[str] | None = None,
+    progress: bool = True,
+    datasets: tuple[Dataset, Dataset | None] | None = None,
 ) -> TrainResult:
     """Run (or resume) the two-stage training described by ``config``.
 
     Args:
         config: the run's configuration; ``out_dir`` receives logs and checkpoints.
         resume: a checkpoint to continue from; its configuration must equal ``config``
-            up to logging and budget fields.
+            up to logging and budget fields, except that a checkpoint still in stage 1
+            may continue under different stage-2 objective options.
         progress: show a tqdm progress bar (when tqdm is installed).
+        datasets: ``(train_set, val_set)`` to use instead of :func:`build_datasets`
+            of ``config``: your own data, or sets shared by several runs. Training
+            items need the ``target``, ``sources`` and ``intrinsics`` keys of
+            :class:`~depthnormal.sfm.data.SyntheticSnippets` items, validation items
+            the keys of :class:`~depthnormal.sfm.data.SyntheticEvaluation` items;
+            ``val_set`` may be None.
 
     Returns:
         A :class:`TrainResult`.
@@ -376,7 +468,7 @@ def train(
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(config.to_json())
 
-    train_set, val_set = build_datasets(config)
+    train_set, val_set = build_datasets(config) if datasets is None else datasets
     if len(train_set) == 0:  # type: ignore[arg-type]
         raise ValueError("the training set is empty")
     disp_net, pose_net = build_models(config)
@@ -389,7 +481,7 @@ def train(
     step = 0
     if resume is not None:
         state = load_checkpoint(resume, map_location=device)
-        _check_resumable(state.get("config", {}), config)
+        _check_resumable(state.get("config", {}), config, int(state["step"]))
         disp_net.load_state_dict(state["disp_net"])
         pose_net.load_state_dict(state["pose_net"])
         optimiser.load_state_dict(state["optimiser"])
@@ -410,7 +502,7 @@ def train(
         world_size=world,
     )
     loader = DataLoader(train_set, batch_sampler=sampler, num_workers=config.num_workers, collate_fn=_collate)
-    logger = _RunLogger(out, enabled=rank == 0, resume=resume is not None)
+    logger = _RunLogger(out, enabled=rank == 0, resume=resume is not None, flush_every=config.log_every)
     bar = _progress(config.total_steps, step, enabled=progress and rank == 0)
     losses: list[float] = []
     validation: dict[str, float] = {}
@@ -434,7 +526,7 @@ def train(
         if bar is not None:
             bar.update(1)
             if step % config.log_every == 0:
-                bar.set_postfix(stage=stage, loss=f"{float(total):.4f}")
+                bar.set_postfix(stage=stage, loss=f"{total.item():.4f}")
         finished = step == config.total_steps
         over_budget = (
             config.max_minutes is not None and (time.perf_counter() - started) > 60 * config.max_minutes
@@ -474,9 +566,21 @@ _RESUME_FREE = {"out_dir", "log_every", "val_every", "val_batches", "preview_eve
                 "max_minutes", "num_workers", "device", "stage2_steps", "stage1_steps"}  # fmt: skip
 
 
-def _check_resumable(saved: dict[str, Any], config: TrainConfig) -> None:
+def _check_resumable(saved: dict[str, Any], config: TrainConfig, step: int) -> None:
     current = dataclasses.asdict(config)
-    different = sorted(k for k in current if k not in _RESUME_FREE and saved.get(k) != current[k])
+    different = sorted(
+        k for k in current if k not in _RESUME_FREE and k != "objective" and saved.get(k) != current[k]
+    )
+    # A checkpoint still in stage 1 may continue under any stage-2 objective: the
+    # options that only stage 2 uses cannot have influenced it, so the continued run
+    # equals one that had the new options from the start (Table 1 ablations share
+    # their stage 1 this way).
+    stages = (1,) if step <= config.stage1_steps else (1, 2)
+    saved_config = dataclasses.replace(config, objective=dict(saved.get("objective", {})))
+    for stage in stages:
+        if saved_config.objective_config(stage).effective() != config.objective_config(stage).effective():
+            different.append("objective")
+            break
     if different:
         raise ValueError(f"the checkpoint was written with a different configuration: {different}")
 
@@ -531,8 +635,9 @@ def _progress(total: int, start: int, enabled: bool):
 class _RunLogger:
     """CSV logs (and TensorBoard events when available) of rank 0."""
 
-    def __init__(self, out: Path, enabled: bool, resume: bool) -> None:
+    def __init__(self, out: Path, enabled: bool, resume: bool, flush_every: int = 25) -> None:
         self.enabled = enabled
+        self.flush_every = max(1, flush_every)
         self._train = self._val = None
         self._tb = None
         if not enabled:
@@ -558,6 +663,8 @@ class _RunLogger:
             return
         values = [total.item(), *(terms[name].item() for name in TERMS)]
         self._train.writerow([step, stage, *(f"{v:.9g}" for v in values), f"{seconds:.3f}"])
+        if step % self.flush_every == 0:
+            self._train_file.flush()  # so that a running job's log can be watched
         if self._tb is not None:
             self._tb.add_scalar("loss/total", values[0], step)
             for name, value in zip(TERMS, values[1:], strict=True):
