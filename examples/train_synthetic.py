@@ -1,0 +1,48 @@
+"""Train on the built-in synthetic scenes and compare with a constant-depth baseline.
+
+A thin script over the library (the same as ``depthnormal train`` followed by
+``depthnormal evaluate``):
+
+    pip install -e ".[sfm]"
+    python examples/train_synthetic.py --out runs/example --stage1-steps 300 --stage2-steps 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import torch
+
+from depthnormal.sfm.data.datasets import SyntheticEvaluation
+from depthnormal.sfm.evaluate import evaluate_dataset, evaluate_predictor, metrics_table
+from depthnormal.sfm.train import TrainConfig, train
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", default="runs/example")
+    parser.add_argument("--stage1-steps", type=int, default=TrainConfig.stage1_steps)
+    parser.add_argument("--stage2-steps", type=int, default=TrainConfig.stage2_steps)
+    parser.add_argument("--family", default="street", choices=("street", "room", "mixed"))
+    args = parser.parse_args()
+
+    config = dataclasses.replace(
+        TrainConfig(), out_dir=args.out, stage1_steps=args.stage1_steps, stage2_steps=args.stage2_steps,
+        family=args.family,
+    )  # fmt: skip
+    result = train(config)
+    families = ("street", "room") if config.family == "mixed" else (config.family,)
+    held_out = SyntheticEvaluation(
+        16, 1, config.height, config.width, families=families, base_seed=config.seed
+    )
+    result.disp_net.eval()
+    rows = {"model": evaluate_dataset(result.disp_net, held_out)}
+    rows["constant"] = evaluate_predictor(lambda images, batch: torch.ones_like(images[:, :1]), held_out)
+    print(metrics_table(rows))
+
+
+if __name__ == "__main__":
+    main()
