@@ -1,0 +1,334 @@
+"""Reproduce the paper's ablation (Table 1) and normal (Table 3) tables on synthetic scenes.
+
+Trains, on the same data, budget and seeds, the Eq. 7 baseline ("no d-n", Zhou et
+al.'s objective), each ablation row of the paper's Table 1 and the full model, on
+the ``street`` and ``room`` families, then evaluates each on held-out scenes with
+exact ground truth (16 per family, disjoint from training and validation) and
+writes, to ``--out``:
+
+* ``results.md``: Table 1-style depth and Table 3-style normal tables (mean ± std
+  over seeds), steps for the full model to reach the baseline's final validation
+  Abs Rel, and the edge-weight ``alpha`` sweep of the d-n layers;
+* ``results.json``: every number behind them;
+* ``abs_rel_vs_steps.png``: validation Abs Rel against steps for each variant.
+
+Runs that differ only in their stage-2 objective share their stage-1 checkpoint:
+the trainer continues a stage-1 checkpoint under any stage-2 options, and the
+result equals an uninterrupted run's loss for loss (``tests/test_train.py``), so
+sharing is exact and saves most of the time.
+
+The defaults fit in about an hour on a 2-core CPU::
+
+    python benchmarks/reproduce.py --out runs/reproduce
+
+``--quick`` is a two-minute smoke version (tiny sizes, one seed, one family).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from depthnormal import DEFAULT_ALPHA
+from depthnormal.sfm.data.datasets import SyntheticEvaluation
+from depthnormal.sfm.evaluate import evaluate_dataset, evaluate_predictor
+from depthnormal.sfm.train import TrainConfig, build_datasets, train
+
+# The paper's Table 1 rows, the full model, and the Eq. 7 baseline, as objective options.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "Ours (no d-n) = Eq. 7 baseline": {"depth_normal": False},
+    "Ours (smooth no gradient)": {"smoothness_alpha": 0.0},
+    "Ours (no img grad for d-n)": {"layer_alpha": 0.0},
+    "Ours (no normal smooth)": {"normal_smoothness": False},
+    "Ours (full)": {},
+}
+BASELINE, FULL = "Ours (no d-n) = Eq. 7 baseline", "Ours (full)"
+# The alpha sweep of the d-n layers; 0 and the default are the rows above.
+SWEEP_ALPHAS = (0.0, 1.0, 10.0, DEFAULT_ALPHA)
+DEPTH_KEYS = ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")
+DEPTH_LABELS = ("Abs Rel", "Sq Rel", "RMSE", "RMSE log", "δ<1.25", "δ<1.25²", "δ<1.25³")
+NORMAL_KEYS = (
+    "normal_mean",
+    "normal_median",
+    "normal_within_11.25",
+    "normal_within_22.5",
+    "normal_within_30",
+)
+NORMAL_LABELS = ("Mean°", "Median°", "<11.25°", "<22.5°", "<30°")
+TEST_BASE_SEED = 500_000  # test scenes: evaluation seeds 10**6 + 500000 + i, disjoint from validation
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
+
+
+def _read_curve(path: Path) -> list[tuple[int, float]]:
+    if not path.is_file():
+        return []
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    step, abs_rel = header.index("step"), header.index("abs_rel")
+    return [(int(r.split(",")[step]), float(r.split(",")[abs_rel])) for r in lines[1:] if r]
+
+
+def _stage1_key(config: TrainConfig) -> str:
+    return json.dumps(dataclasses.asdict(config.objective_config(1).effective()), sort_keys=True, default=str)
+
+
+def run_family_seed(base: TrainConfig, family: str, seed: int, variants: dict[str, dict[str, Any]],
+                    out: Path, test_scenes: int) -> dict[str, Any]:  # fmt: skip
+    """Train every variant for one family and seed; returns test metrics and curves."""
+    results: dict[str, Any] = {}
+    stage1: dict[str, Path] = {}
+    data = None
+    test_set = SyntheticEvaluation(
+        test_scenes, 1, base.height, base.width, families=(family,), base_seed=TEST_BASE_SEED
+    )
+    for name, options in variants.items():
+        config = dataclasses.replace(
+            base, family=family, seed=seed, objective={**base.objective, **options},
+            out_dir=str(out / family / f"seed{seed}" / _slug(name)),
+        )  # fmt: skip
+        key = _stage1_key(config)
+        started = time.perf_counter()
+        if data is None:  # rendered once per family and seed, shared by every variant
+            data = build_datasets(config)
+        if key not in stage1:
+            shared = dataclasses.replace(
+                config, stage2_steps=0, out_dir=str(out / family / f"seed{seed}" / f"stage1_{len(stage1)}")
+            )
+            stage1[key] = train(shared, progress=False, datasets=data).checkpoint  # type: ignore[assignment]
+        first = Path(stage1[key]).parent
+        result = train(config, resume=stage1[key], progress=False, datasets=data)
+        result.disp_net.eval()
+        metrics = evaluate_dataset(result.disp_net, test_set)
+        curve = _read_curve(first / "val.csv") + _read_curve(Path(config.out_dir) / "val.csv")
+        results[name] = {"test": metrics, "curve": curve, "seconds": time.perf_counter() - started}
+        seconds = results[name]["seconds"]
+        print(
+            f"  {family} seed {seed} {name}: abs_rel {metrics['abs_rel']:.4f} "
+            f"normal median {metrics['normal_median']:.1f}° ({seconds:.0f} s)",
+            flush=True,
+        )
+    constant = evaluate_predictor(lambda images, batch: torch.ones_like(images[:, :1]), test_set)
+    results["constant (train-set mean)"] = {"test": constant, "curve": [], "seconds": 0.0}
+    return results
+
+
+def _mean_std(values: list[float]) -> str:
+    if len(values) == 1:
+        return f"{values[0]:.3f}"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
+
+
+def _table(
+    rows: dict[str, list[dict[str, float]]], keys: tuple[str, ...], labels: tuple[str, ...], fmt: str = "md"
+) -> str:
+    cells = {name: [_mean_std([m[k] for m in per_seed]) for k in keys] for name, per_seed in rows.items()}
+    if fmt == "rst":  # a list-table, for the docs
+        lines = [".. list-table::", "   :header-rows: 1", ""]
+        for row in (["Method", *labels], *([name, *c] for name, c in cells.items())):
+            lines += [f"   * - {row[0]}", *(f"     - {c}" for c in row[1:])]
+        return "\n".join(lines) + "\n"
+    lines = ["| Method | " + " | ".join(labels) + " |", "| --- " * (len(labels) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(c) + " |" for name, c in cells.items()]
+    return "\n".join(lines)
+
+
+def _mean_curve(curves: list[list[tuple[int, float]]]) -> list[tuple[int, float]]:
+    steps = sorted(set.intersection(*(set(s for s, _ in c) for c in curves))) if curves else []
+    lookup = [dict(c) for c in curves]
+    return [(s, statistics.mean(d[s] for d in lookup)) for s in steps]
+
+
+def _heading(text: str, fmt: str) -> str:
+    return f"\n{text}\n{'~' * len(text)}\n" if fmt == "rst" else f"\n### {text}\n"
+
+
+def from_summary(summary: dict[str, Any]) -> dict[str, dict[int, dict[str, Any]]]:
+    """Per-seed results rebuilt from a ``results.json`` summary (curves: the seed mean)."""
+    rebuilt: dict[str, dict[int, dict[str, Any]]] = {}
+    for family, fam in summary.items():
+        count = len(next(iter(fam["test"].values())))
+        rebuilt[family] = {
+            i: {
+                name: {"test": per_seed[i], "curve": [tuple(x) for x in fam["curves"].get(name, [])]}
+                for name, per_seed in fam["test"].items()
+            }
+            for i in range(count)
+        }
+    return rebuilt
+
+
+def steps_to_reach(curve: list[tuple[int, float]], target: float) -> int | None:
+    """First validation step whose Abs Rel is at most ``target`` (None: never)."""
+    return next((s for s, v in curve if v <= target), None)
+
+
+def summarise(
+    all_results: dict[str, dict[int, dict[str, Any]]], sweep: dict[str, str], fmt: str = "md"
+) -> tuple[str, dict]:
+    """Tables (Markdown, or reStructuredText with ``fmt="rst"``) and a JSON summary."""
+    parts: list[str] = []
+    summary: dict[str, Any] = {}
+    for family, by_seed in all_results.items():
+        seeds = sorted(by_seed)
+        names = list(by_seed[seeds[0]])
+        rows = {n: [by_seed[s][n]["test"] for s in seeds] for n in names}
+        table_rows = {n: r for n, r in rows.items() if n in VARIANTS or n.startswith("constant")}
+        parts.append(_heading(f"{family}: depth (Table 1 layout; {len(seeds)} seeds, mean ± std)", fmt))
+        parts.append(_table(table_rows, DEPTH_KEYS, DEPTH_LABELS, fmt))
+        parts.append(_heading(f"{family}: normals (Table 3 layout)", fmt))
+        parts.append(_table(table_rows, NORMAL_KEYS, NORMAL_LABELS, fmt))
+        curves = {n: _mean_curve([by_seed[s][n]["curve"] for s in seeds]) for n in names if n in VARIANTS}
+        family_summary: dict[str, Any] = {"test": rows, "curves": curves}
+        if BASELINE in curves and FULL in curves and curves[BASELINE]:
+            target = curves[BASELINE][-1][1]
+            reach = steps_to_reach(curves[FULL], target)
+            baseline_reach = steps_to_reach(curves[BASELINE], target)
+            family_summary["steps_to_reach_baseline_final"] = {"full": reach, "baseline": baseline_reach}
+            reached = f"step {reach}" if reach is not None else "not within the budget"
+            parts.append(
+                f"\nFull model reaches the baseline's final validation Abs Rel ({target:.4f}, mean over "
+                f"seeds) at {reached}; the baseline first reaches it at step {baseline_reach}.\n"
+            )
+        if any(n in rows for n in sweep.values() if n not in VARIANTS):
+            parts.append(_heading(f"{family}: alpha of the d-n layers (full model otherwise)", fmt))
+            sweep_rows = {f"alpha = {a}": rows[n] for a, n in sweep.items() if n in rows}
+            keys = ("abs_rel", "rmse", "a1", "normal_mean", "normal_median", "normal_within_11.25")
+            parts.append(
+                _table(sweep_rows, keys, ("Abs Rel", "RMSE", "δ<1.25", "Mean°", "Median°", "<11.25°"), fmt)
+            )
+        summary[family] = family_summary
+        parts.append("")
+    return "\n".join(parts), summary
+
+
+def plot_curves(summary: dict[str, Any], path: Path) -> None:
+    """Validation Abs Rel against steps, one panel per family, one line per variant."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    families = list(summary)
+    fig, axes = plt.subplots(1, len(families), figsize=(6 * len(families), 4), squeeze=False)
+    for ax, family in zip(axes[0], families, strict=True):
+        for name, curve in summary[family]["curves"].items():
+            if curve:
+                ax.plot(*zip(*curve, strict=True), label=name, lw=1.5 if name in (BASELINE, FULL) else 1.0)
+        ax.set_title(f"{family} (validation, mean over seeds)")
+        ax.set_xlabel("training step")
+        ax.set_ylabel("Abs Rel")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def alpha_sweep() -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
+    """The sweep's extra variants, and the variant name of each alpha (0 and the default reuse rows)."""
+    variants: dict[str, dict[str, Any]] = {}
+    names: dict[str, str] = {}
+    for alpha in SWEEP_ALPHAS:
+        if alpha == 0.0:
+            names[str(alpha)] = "Ours (no img grad for d-n)"
+        elif math.isclose(alpha, DEFAULT_ALPHA):
+            names[str(alpha)] = FULL
+        else:
+            name = f"Ours (d-n alpha = {alpha:g})"
+            variants[name] = {"layer_alpha": alpha}
+            names[str(alpha)] = name
+    return variants, names
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, default=Path("runs/reproduce"))
+    parser.add_argument("--families", nargs="+", default=["street", "room"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 100, 200])
+    parser.add_argument("--height", type=int, default=64)
+    parser.add_argument("--width", type=int, default=208)
+    parser.add_argument("--net-width", type=float, default=0.25)
+    parser.add_argument("--stage1-steps", type=int, default=500)
+    parser.add_argument("--stage2-steps", type=int, default=200)
+    parser.add_argument("--val-every", type=int, default=50)
+    parser.add_argument("--test-scenes", type=int, default=16)
+    parser.add_argument("--sweep-families", nargs="*", default=["street"], help="families of the alpha sweep")
+    parser.add_argument("--quick", action="store_true", help="a two-minute smoke version")
+    parser.add_argument("--tables-from", type=Path, help="only rewrite tables and plot from a results.json")
+    args = parser.parse_args(argv)
+    if args.tables_from is not None:
+        tables_from(args.tables_from)
+        return
+    if args.quick:
+        args.families, args.seeds, args.height, args.width, args.net_width = ["street"], [0], 32, 104, 0.125
+        args.stage1_steps, args.stage2_steps, args.val_every, args.test_scenes = 20, 10, 10, 2
+        args.sweep_families = ["street"]
+    base = TrainConfig(
+        height=args.height, width=args.width, net_width=args.net_width, stage1_steps=args.stage1_steps,
+        stage2_steps=args.stage2_steps, val_every=args.val_every, val_sequences=8, preview_every=0,
+        checkpoint_every=0, log_every=100,
+    )  # fmt: skip
+    sweep_variants, sweep = alpha_sweep()
+    args.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    all_results: dict[str, dict[int, dict[str, Any]]] = {}
+    for family in args.families:
+        all_results[family] = {}
+        for seed in args.seeds:
+            variants = {**VARIANTS, **(sweep_variants if family in args.sweep_families else {})}
+            all_results[family][seed] = run_family_seed(
+                base, family, seed, variants, args.out, args.test_scenes
+            )
+    minutes = (time.perf_counter() - started) / 60
+    header = (
+        f"Command: `python benchmarks/reproduce.py {' '.join(sys.argv[1:] if argv is None else argv)}`; "
+        f"{args.height}x{args.width}, net width {args.net_width}, {args.stage1_steps} + {args.stage2_steps} "
+        f"steps, batch {base.batch_size}, seeds {args.seeds}, quick recipe objective {base.objective}; "
+        f"{torch.get_num_threads()} threads; {minutes:.1f} min in all.\n"
+    )
+    extra = {"args": vars(args) | {"out": str(args.out)}, "minutes": minutes}
+    write_outputs(all_results, sweep, args.out, header, extra)
+
+
+def write_outputs(all_results: dict[str, dict[int, dict[str, Any]]], sweep: dict[str, str], out: Path,
+                  header: str, extra: dict[str, Any]) -> None:  # fmt: skip
+    """``results.md``, ``results.rst`` (for the docs), ``results.json`` and the plot."""
+    tables, summary = summarise(all_results, sweep)
+    rst, _ = summarise(all_results, sweep, fmt="rst")
+    (out / "results.md").write_text(header + "\n" + tables)
+    (out / "results.rst").write_text(rst)
+    record = {**extra, "header": header, "sweep": sweep, "results": summary}
+    (out / "results.json").write_text(json.dumps(record, indent=2, default=str))
+    plot_curves(summary, out / "abs_rel_vs_steps.png")
+    print(header)
+    print(tables)
+
+
+def tables_from(path: Path) -> None:
+    """Write the tables and the plot again from a ``results.json``, next to it."""
+    record = json.loads(path.read_text())
+    extra = {k: v for k, v in record.items() if k not in ("header", "sweep", "results")}
+    markdown = path.parent / "results.md"
+    header = record.get("header") or (
+        markdown.read_text().splitlines()[0] + "\n" if markdown.is_file() else ""
+    )
+    sweep = record.get("sweep") or alpha_sweep()[1]
+    write_outputs(from_summary(record["results"]), sweep, path.parent, header, extra)
+
+
+if __name__ == "__main__":
+    main()

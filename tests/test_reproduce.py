@@ -1,0 +1,73 @@
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_reproduce():
+    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "benchmarks" / "reproduce.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def fake_metrics(abs_rel: float, normal_median: float) -> dict[str, float]:
+    keys = ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3", "normal_mean", "normal_median",
+            "normal_within_11.25", "normal_within_22.5", "normal_within_30")  # fmt: skip
+    values = dict.fromkeys(keys, 0.5)
+    values.update(abs_rel=abs_rel, normal_median=normal_median)
+    return values
+
+
+def test_steps_to_reach_and_the_seed_mean_curve():
+    rep = load_reproduce()
+    assert rep.steps_to_reach([(10, 0.5), (20, 0.3), (30, 0.2)], 0.3) == 20
+    assert rep.steps_to_reach([(10, 0.5)], 0.3) is None
+    # Only steps every seed validated at are averaged.
+    assert rep._mean_curve([[(10, 0.4), (20, 0.2)], [(10, 0.2), (30, 0.1)]]) == [(10, pytest.approx(0.3))]
+
+
+def test_summary_tables_average_over_seeds_and_time_the_full_model():
+    rep = load_reproduce()
+    curves = {rep.BASELINE: [(10, 0.5), (20, 0.4)], rep.FULL: [(10, 0.45), (20, 0.3)]}
+    by_seed = {
+        seed: {
+            name: {"test": fake_metrics(value + 0.01 * seed, 30.0 + seed), "curve": curves.get(name, [])}
+            for name, value in ((rep.BASELINE, 0.2), (rep.FULL, 0.1), ("Ours (d-n alpha = 10)", 0.15))
+        }
+        for seed in (0, 1)
+    }
+    tables, summary = rep.summarise({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
+    assert "| Ours (full) | 0.105 ± 0.007 |" in tables  # mean and sample std of 0.10, 0.11
+    assert "alpha = 10.0" in tables
+    assert "alpha = 25.5" in tables
+    # The full model first reaches the baseline's final validation Abs Rel (0.4) at step 20.
+    assert summary["street"]["steps_to_reach_baseline_final"] == {"full": 20, "baseline": 20}
+    rst, _ = rep.summarise({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)"}, fmt="rst")
+    assert ".. list-table::" in rst
+    assert "     - 0.105 ± 0.007" in rst
+    # Tables rebuilt from the JSON summary alone are the same tables.
+    again, _ = rep.summarise(rep.from_summary(summary), {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
+    assert again == tables
+
+
+@pytest.mark.slow
+def test_quick_reproduction_runs_end_to_end(tmp_path):
+    subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "reproduce.py"), "--quick", "--out", str(tmp_path)],
+        check=True,
+        cwd=ROOT,
+    )
+    text = (tmp_path / "results.md").read_text()
+    for name in (
+        "Ours (full)",
+        "Ours (no d-n) = Eq. 7 baseline",
+        "constant (train-set mean)",
+        "alpha = 10.0",
+    ):
+        assert name in text
+    assert (tmp_path / "abs_rel_vs_steps.png").stat().st_size > 1000
