@@ -40,7 +40,7 @@ import torch
 
 from depthnormal import DEFAULT_ALPHA
 from depthnormal.sfm.data.datasets import SyntheticEvaluation
-from depthnormal.sfm.evaluate import evaluate_dataset, evaluate_predictor
+from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor
 from depthnormal.sfm.train import TrainConfig, build_datasets, train
 
 # The paper's Table 1 rows, the full model, and the Eq. 7 baseline, as objective options.
@@ -119,7 +119,7 @@ def run_family_seed(base: TrainConfig, family: str, seed: int, variants: dict[st
             f"normal median {metrics['normal_median']:.1f}° ({seconds:.0f} s)",
             flush=True,
         )
-    constant = evaluate_predictor(lambda images, batch: torch.ones_like(images[:, :1]), test_set)
+    constant = evaluate_predictor(constant_predictor(), test_set)
     results["constant (train-set mean)"] = {"test": constant, "curve": [], "seconds": 0.0}
     return results
 

@@ -12,10 +12,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-import torch
-
 from depthnormal.sfm.data.datasets import SyntheticEvaluation
-from depthnormal.sfm.evaluate import evaluate_dataset, evaluate_predictor, metrics_table
+from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor, metrics_table
 from depthnormal.sfm.train import TrainConfig, train
 
 
@@ -34,13 +32,12 @@ def main() -> None:
         family=args.family,
     )  # fmt: skip
     result = train(config)
-    families = ("street", "room") if config.family == "mixed" else (config.family,)
     held_out = SyntheticEvaluation(
-        16, 1, config.height, config.width, families=families, base_seed=config.seed
+        16, 1, config.height, config.width, families=config.families, base_seed=config.seed
     )
     result.disp_net.eval()
     rows = {"model": evaluate_dataset(result.disp_net, held_out)}
-    rows["constant"] = evaluate_predictor(lambda images, batch: torch.ones_like(images[:, :1]), held_out)
+    rows["constant"] = evaluate_predictor(constant_predictor(), held_out)
     print(metrics_table(rows))
 
 

@@ -17,8 +17,6 @@ import typing
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from depthnormal.losses.objective import ObjectiveConfig
 from depthnormal.sfm.train import RECIPES, TrainConfig
 
@@ -147,7 +145,13 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
 def run_evaluate(args: argparse.Namespace) -> int:
     """Run ``depthnormal evaluate``."""
     from depthnormal.sfm.checkpoint import load_checkpoint
-    from depthnormal.sfm.evaluate import evaluate_dataset, evaluate_predictor, metrics_table, write_results
+    from depthnormal.sfm.evaluate import (
+        constant_predictor,
+        evaluate_dataset,
+        evaluate_predictor,
+        metrics_table,
+        write_results,
+    )
     from depthnormal.sfm.models import DispNet
 
     state = load_checkpoint(args.checkpoint)
@@ -161,8 +165,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.data == "synthetic":
         from depthnormal.sfm.data.datasets import SyntheticEvaluation
 
-        families = ("street", "room") if config.family == "mixed" else (config.family,)
-        dataset = SyntheticEvaluation(args.scenes, 1, *size, families=families, base_seed=config.seed)
+        dataset = SyntheticEvaluation(args.scenes, 1, *size, families=config.families, base_seed=config.seed)
         info.update(scenes=args.scenes, family=config.family, size=f"{size[0]}x{size[1]}")
     elif args.data == "kitti-eigen":
         from depthnormal.sfm.data.kitti import KittiEigenTest
@@ -183,11 +186,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if not args.no_baseline:
         mean = _train_mean_depth(config) if args.data == "synthetic" else 10.0
         options.pop("input_size", None)
-
-        def constant(images: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-            return torch.full_like(images[:, :1], mean)
-
-        rows["constant (train-set mean)"] = evaluate_predictor(constant, dataset, **options)
+        rows["constant (train-set mean)"] = evaluate_predictor(constant_predictor(mean), dataset, **options)
         info["train_mean_depth"] = round(mean, 4)
     out = args.out or args.checkpoint.parent
     json_path, md_path = write_results(out / f"eval_{args.data}", rows, info)

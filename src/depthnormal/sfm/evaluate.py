@@ -28,9 +28,26 @@ from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
 from depthnormal.sfm.models import disparity_to_depth
 
-__all__ = ["evaluate_dataset", "evaluate_predictor", "metrics_table", "write_results"]
+__all__ = ["constant_predictor", "evaluate_dataset", "evaluate_predictor", "metrics_table", "write_results"]
 
 Predictor = Callable[[Tensor, dict[str, Tensor]], Tensor]
+
+
+def constant_predictor(depth: float = 1.0) -> Predictor:
+    """A predictor of the same depth at every pixel: the baseline a network must beat.
+
+    Under median scaling every constant scores the same, so ``depth`` matters only
+    for unscaled metrics (the commands use the training set's mean depth).
+
+    Example:
+        >>> constant_predictor(2.0)(torch.rand(1, 3, 2, 4), {}).unique().tolist()
+        [2.0]
+    """
+
+    def predict(images: Tensor, batch: dict[str, Tensor]) -> Tensor:
+        return torch.full_like(images[:, :1], depth)
+
+    return predict
 
 
 def _network_predictor(disp_net: nn.Module, input_size: tuple[int, int] | None) -> Predictor:

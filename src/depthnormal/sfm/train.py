@@ -209,6 +209,16 @@ class TrainConfig:
         self.objective_config(stage=2)  # validates the values
 
     @property
+    def families(self) -> tuple[str, ...]:
+        """The synthetic scene families of ``family`` (``"mixed"``: street and room).
+
+        Example:
+            >>> TrainConfig(family="mixed").families
+            ('street', 'room')
+        """
+        return ("street", "room") if self.family == "mixed" else (self.family,)
+
+    @property
     def total_steps(self) -> int:
         """Steps of both stages."""
         return self.stage1_steps + self.stage2_steps
@@ -368,7 +378,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
     if config.data == "synthetic":
         from depthnormal.sfm.data.datasets import SyntheticEvaluation, SyntheticSnippets
 
-        families = ("street", "room") if config.family == "mixed" else (config.family,)
+        families = config.families
         train_set = SyntheticSnippets(
             config.train_sequences,
             config.frames_per_sequence,
