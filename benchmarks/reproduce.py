@@ -64,6 +64,14 @@ NORMAL_KEYS = (
     "normal_within_30",
 )
 NORMAL_LABELS = ("Mean°", "Median°", "<11.25°", "<22.5°", "<30°")
+# The room camera moves ~1.7 cm per frame: at 64x208 the ground-truth depth lowers the
+# photometric loss only 3 % below a constant depth's (street: 52 %), so depth is
+# barely observable from neighbouring frames. Every 5th frame gives 21 %
+# (``python -m benchmarks.observability``), as NYUv2 training subsamples its video.
+FAMILY_DATA: dict[str, dict[str, Any]] = {
+    "street": {},
+    "room": {"frame_stride": 5, "frames_per_sequence": 30},
+}
 TEST_BASE_SEED = 500_000  # test scenes: evaluation seeds 10**6 + 500000 + i, disjoint from validation
 
 
@@ -95,7 +103,7 @@ def run_family_seed(base: TrainConfig, family: str, seed: int, variants: dict[st
     )
     for name, options in variants.items():
         config = dataclasses.replace(
-            base, family=family, seed=seed, objective={**base.objective, **options},
+            base, family=family, seed=seed, objective={**base.objective, **options}, **FAMILY_DATA[family],
             out_dir=str(out / family / f"seed{seed}" / _slug(name)),
         )  # fmt: skip
         key = _stage1_key(config)
@@ -297,7 +305,8 @@ def main(argv: list[str] | None = None) -> None:
     header = (
         f"Command: `python benchmarks/reproduce.py {' '.join(sys.argv[1:] if argv is None else argv)}`; "
         f"{args.height}x{args.width}, net width {args.net_width}, {args.stage1_steps} + {args.stage2_steps} "
-        f"steps, batch {base.batch_size}, seeds {args.seeds}, quick recipe objective {base.objective}; "
+        f"steps, batch {base.batch_size}, seeds {args.seeds}, quick recipe objective {base.objective}, "
+        f"normalised depth {base.normalise_depth}, per-family data {FAMILY_DATA}; "
         f"{torch.get_num_threads()} threads; {minutes:.1f} min in all.\n"
     )
     extra = {"args": vars(args) | {"out": str(args.out)}, "minutes": minutes}

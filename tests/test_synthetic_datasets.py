@@ -86,6 +86,22 @@ def test_train_and_eval_seed_ranges_never_overlap():
         eval_seeds(2, base_seed=-1)
 
 
+def test_frame_stride_skips_frames_and_keeps_the_poses_exact():
+    strided = SyntheticSnippets(1, 9, sequence_length=3, height=H, width=W, base_seed=8, frame_stride=3)
+    assert len(strided) == 9 - 2 * 3
+    item = strided[1]  # centre frame 3 + 1
+    seq = render_sequence("street", 8, 9, H, W)
+    assert item["frame"] == 4
+    assert torch.equal(item["target"], seq.images[4])
+    assert torch.equal(item["sources"], seq.images[torch.tensor([1, 7])])
+    for k, s in enumerate((1, 7)):
+        assert torch.allclose(item["poses"][k], seq.relative_pose(4, s), atol=1e-6)
+    with pytest.raises(ValueError, match=r"frames_per_sequence must be >= \(sequence_length - 1\) \* frame_"):
+        SyntheticSnippets(1, 6, sequence_length=3, height=8, width=8, frame_stride=3)
+    with pytest.raises(ValueError, match="frame_stride"):
+        SyntheticSnippets(1, 6, sequence_length=3, height=8, width=8, frame_stride=0)
+
+
 def test_dataset_checks():
     with pytest.raises(ValueError, match="sequence_length"):
         SyntheticSnippets(1, 5, sequence_length=4, height=8, width=8)

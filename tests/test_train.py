@@ -37,7 +37,9 @@ def tiny(tmp_path: Path, **changes) -> TrainConfig:
 def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tmp_path):
     # The loss first rises for a few steps (near-identity warps sample every source at
     # pixel centres, kinks of the bilinear interpolant, so first steps overshoot), then falls.
-    config = tiny(tmp_path, stage1_steps=60, stage2_steps=10, learning_rate=1e-3, train_sequences=1)
+    # Un-normalised depth: at this tiny size its loss falls faster in 60 steps (1.12 -> 0.92 against
+    # 1.10 -> 1.04 normalised, mostly the explainability term); the loop is what is tested here.
+    config = tiny(tmp_path, stage1_steps=60, stage2_steps=10, train_sequences=1, normalise_depth=False)
     result = train(config, progress=False)
     assert result.steps == 70
     first, last = sum(result.losses[:5]) / 5, sum(result.losses[55:60]) / 5  # both in stage 1
@@ -93,6 +95,52 @@ def test_ablations_can_share_stage_one_exactly(tmp_path):
         )
     with pytest.raises(ValueError, match="objective"):
         train(tiny(tmp_path / "e", stage1_steps=3), resume=forked.checkpoint, progress=False)
+
+
+def test_warmup_ramps_the_learning_rate_and_clipping_bounds_the_step(tmp_path, monkeypatch):
+    rates, norms = [], []
+    real_step = torch.optim.Adam.step
+
+    def spy(self, *args, **kwargs):
+        rates.append(self.param_groups[0]["lr"])
+        grads = [p.grad for group in self.param_groups for p in group["params"] if p.grad is not None]
+        norms.append(torch.linalg.vector_norm(torch.stack([g.norm() for g in grads])).item())
+        return real_step(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.Adam, "step", spy)
+    train(tiny(tmp_path, stage1_steps=5, stage2_steps=1, warmup_steps=4, max_grad_norm=1e-3), progress=False)
+    assert rates == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3])
+    assert max(norms) <= 1e-3 * (1 + 1e-4)
+    # Resuming mid-warm-up continues the same ramp: the rate is a function of the step.
+    rates.clear()
+    first = train(tiny(tmp_path / "b", stage1_steps=2, stage2_steps=0, warmup_steps=4), progress=False)
+    train(tiny(tmp_path / "b", stage1_steps=5, stage2_steps=1, warmup_steps=4), resume=first.checkpoint,
+          progress=False)  # fmt: skip
+    assert rates == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3])
+
+
+def test_normalised_depth_makes_the_loss_blind_to_the_depth_scale():
+    torch.manual_seed(0)
+    config = TrainConfig(height=32, width=104, net_width=0.125)
+    disp_net, pose_net = train_module.build_models(config)
+    batch = {
+        "target": torch.rand(2, 3, 32, 104),
+        "sources": torch.rand(2, 2, 3, 32, 104),
+        "intrinsics": torch.tensor([[60.0, 0, 52], [0, 60.0, 16], [0, 0, 1]]).expand(2, 3, 3),
+    }
+
+    class Scaled(torch.nn.Module):  # the same network with every disparity times 3
+        def forward(self, image):
+            return [3.0 * d for d in disp_net(image)]
+
+    objective = train_module.DepthNormalLoss(config.objective_config(2))
+    for normalise, same in ((True, True), (False, False)):
+        a, _, _ = train_module.training_step(disp_net, pose_net, objective, batch, normalise_depth=normalise)
+        b, _, _ = train_module.training_step(Scaled(), pose_net, objective, batch, normalise_depth=normalise)
+        assert torch.allclose(a, b, rtol=1e-5) is same
+    _, _, predictions = train_module.training_step(disp_net, pose_net, objective, batch, normalise_depth=True)
+    for depth in predictions["depths"]:
+        assert torch.allclose(depth.mean(dim=(-2, -1)), torch.ones(2, 1))
 
 
 def test_interrupted_checkpoint_write_leaves_the_previous_file(tmp_path, monkeypatch):

@@ -69,6 +69,7 @@ __all__ = [
     "TrainingDivergedError",
     "build_datasets",
     "build_models",
+    "learning_rate_at",
     "train",
     "training_step",
 ]
@@ -89,6 +90,7 @@ RECIPES: dict[str, dict[str, Any]] = {
         "width": 416,
         "net_width": 1.0,
         "learning_rate": 2e-4,
+        "normalise_depth": False,
         "stage1_steps": 50_000,
         "stage2_steps": 10_000,
         "objective": {},
@@ -122,10 +124,20 @@ class TrainConfig:
         val_sequences: held-out synthetic sequences used for validation.
         frames_per_sequence: frames per synthetic sequence.
         sequence_length: frames per snippet (odd; the middle one is the target).
+        frame_stride: frames between neighbouring frames of a synthetic snippet
+            (see :class:`~depthnormal.sfm.data.SyntheticSnippets`).
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
         explainability: predict explainability masks.
+        normalise_depth: divide each predicted depth map by its mean before the
+            objective (Wang et al., CVPR 2018). Monocular depth and translation share
+            one unknown scale; without this, the photometric loss can shrink every
+            depth faster than the translation grows, until DispNet's sigmoid
+            saturates at the 0.1 floor and learning stops (``docs/reproduce.rst``).
+            Normalised, the global scale is a direction the loss cannot see, and the
+            translation carries it. Evaluation median-scales, so it is unaffected.
+            On in the ``"quick"`` recipe; off in ``"paper"`` (SfMLearner has none).
         translation_scale: factor on PoseExpNet's translation outputs (the paper's
             0.01 in the ``"paper"`` recipe).
         batch_size: snippets per step and process.
@@ -133,6 +145,14 @@ class TrainConfig:
         beta1: Adam beta 1.
         beta2: Adam beta 2.
         adam_eps: Adam epsilon.
+        warmup_steps: steps over which the learning rate rises linearly from
+            ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none). Without
+            normalisation layers, DispNet's early Adam steps at the full rate can
+            kill its ReLUs or blow its activations up, and the disparity sigmoid then
+            saturates for good (``docs/reproduce.rst`` shows both on the synthetic
+            scenes); a warm-up is the standard remedy (Goyal et al., 2017).
+        max_grad_norm: clip the global gradient norm of both networks to this
+            value before each step (None: no clipping).
         stage1_steps: steps with the Eq. 7 objective.
         stage2_steps: steps with the full Eq. 9 objective.
         max_minutes: optional wall-clock budget; the run checkpoints and stops when
@@ -158,16 +178,20 @@ class TrainConfig:
     val_sequences: int = 4
     frames_per_sequence: int = 10
     sequence_length: int = 3
+    frame_stride: int = 1
     height: int = 64
     width: int = 208
     net_width: float = 0.25
     explainability: bool = True
+    normalise_depth: bool = True
     translation_scale: float = 0.01
     batch_size: int = 4
     learning_rate: float = 1e-3
     beta1: float = 0.9
     beta2: float = 0.999
     adam_eps: float = 1e-8
+    warmup_steps: int = 0
+    max_grad_norm: float | None = None
     stage1_steps: int = 1800
     stage2_steps: int = 600
     max_minutes: float | None = None
@@ -192,7 +216,7 @@ class TrainConfig:
         check_image_size(self.height, self.width)
         if self.sequence_length < 2 or self.sequence_length % 2 == 0:
             raise ValueError(f"sequence_length must be odd and >= 3, got {self.sequence_length}")
-        for name in ("batch_size", "train_sequences", "frames_per_sequence"):
+        for name in ("batch_size", "train_sequences", "frames_per_sequence", "frame_stride"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.stage1_steps < 0 or self.stage2_steps < 0 or self.stage1_steps + self.stage2_steps == 0:
@@ -202,6 +226,10 @@ class TrainConfig:
             )
         if not self.learning_rate > 0:
             raise ValueError(f"learning_rate must be positive, got {self.learning_rate}")
+        if self.warmup_steps < 0:
+            raise ValueError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+        if self.max_grad_norm is not None and not self.max_grad_norm > 0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
         known = {f.name for f in dataclasses.fields(ObjectiveConfig)}
         unknown = sorted(set(self.objective) - known)
         if unknown:
@@ -387,6 +415,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
             config.width,
             families=families,
             base_seed=config.seed,
+            frame_stride=config.frame_stride,
         )
         val_set = None
         if config.val_sequences > 0:
@@ -418,14 +447,20 @@ def training_step(
     pose_net: nn.Module,
     objective: DepthNormalLoss,
     batch: dict[str, Tensor],
+    *,
+    normalise_depth: bool = False,
 ) -> tuple[Tensor, dict[str, Tensor], dict[str, Any]]:
     """One forward pass of both networks and the objective.
 
-    Returns the total loss, its named terms, and the predictions (for previews).
+    ``normalise_depth`` divides each depth map by its per-image mean first (see
+    :class:`TrainConfig`). Returns the total loss, its named terms, and the
+    predictions (for previews).
     """
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
     disparities = disp_net(target)
     depths = [disparity_to_depth(d) for d in disparities]
+    if normalise_depth:
+        depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
     pose_vec, logits = pose_net(target, sources)
     poses = pose_vec_to_matrix(pose_vec, "euler")
     total, terms = objective(target, sources, depths, poses, intrinsics, logits)
@@ -436,6 +471,19 @@ def _check_finite(step: int, total: Tensor, terms: dict[str, Tensor]) -> None:
     for name, value in (*terms.items(), ("total", total)):
         if not bool(torch.isfinite(value)):
             raise TrainingDivergedError(f"step {step}: loss term {name!r} is {value.item()}; stopping")
+
+
+def learning_rate_at(config: TrainConfig, step: int) -> float:
+    """The learning rate of the step after ``step`` completed ones (linear warm-up, then constant).
+
+    Example:
+        >>> config = TrainConfig(learning_rate=1e-3, warmup_steps=4)
+        >>> [learning_rate_at(config, s) for s in (0, 1, 3, 4, 100)]
+        [0.00025, 0.0005, 0.001, 0.001, 0.001]
+    """
+    if step >= config.warmup_steps:
+        return config.learning_rate
+    return config.learning_rate * (step + 1) / config.warmup_steps
 
 
 def _unwrap(module: nn.Module) -> nn.Module:
@@ -524,10 +572,16 @@ def train(
         stage = 1 if step < config.stage1_steps else 2
         disp_net.train()
         pose_net.train()
-        total, terms, predictions = training_step(disp_net, pose_net, objectives[stage], batch)
+        total, terms, predictions = training_step(
+            disp_net, pose_net, objectives[stage], batch, normalise_depth=config.normalise_depth
+        )
         _check_finite(step, total, terms)
         optimiser.zero_grad(set_to_none=True)
         total.backward()
+        if config.max_grad_norm is not None:
+            torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
+        for group in optimiser.param_groups:  # a function of the step alone, so resuming is exact
+            group["lr"] = learning_rate_at(config, step)
         optimiser.step()
         step += 1
         losses.append(total.item())

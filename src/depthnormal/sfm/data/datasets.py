@@ -126,9 +126,10 @@ class SyntheticSnippets(Dataset):
 
     Renders ``num_sequences`` sequences of ``frames_per_sequence`` frames on
     construction. Item ``j`` is the snippet of sequence ``j // k`` centred on frame
-    ``half + j % k``, with ``half = sequence_length // 2`` and
+    ``half + j % k``, with ``half = (sequence_length // 2) * frame_stride`` and
     ``k = frames_per_sequence - 2 * half`` snippets per sequence. Sources are the
-    frames ``t - half .. t - 1, t + 1 .. t + half`` in that order (SfMLearner's).
+    frames ``t - half, ..., t - frame_stride, t + frame_stride, ..., t + half`` in
+    that order (SfMLearner's order).
 
     Args:
         num_sequences: sequences to render.
@@ -138,6 +139,9 @@ class SyntheticSnippets(Dataset):
         width: image width (e.g. 208 or 416).
         families: scene families, cycled over the sequences.
         base_seed: seed of sequence 0 (see the module notes).
+        frame_stride: frames between neighbouring snippet frames. The ``room``
+            camera moves a few centimetres per frame, under a pixel of parallax at
+            64x208; a stride widens the baseline, as NYUv2 training subsamples frames.
         dtype: floating dtype of the tensors.
         progress: show a tqdm progress bar while rendering.
 
@@ -162,23 +166,27 @@ class SyntheticSnippets(Dataset):
         *,
         families: Sequence[str] = FAMILIES,
         base_seed: int = 0,
+        frame_stride: int = 1,
         dtype: torch.dtype = torch.float32,
         progress: bool = False,
     ) -> None:
         check_positive_int(num_sequences, "num_sequences")
         check_positive_int(frames_per_sequence, "frames_per_sequence")
         check_positive_int(sequence_length, "sequence_length")
+        check_positive_int(frame_stride, "frame_stride")
         if sequence_length < 3 or sequence_length % 2 == 0:
             raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length}")
-        if frames_per_sequence < sequence_length:
+        span = (sequence_length - 1) * frame_stride + 1
+        if frames_per_sequence < span:
             raise ValueError(
-                f"frames_per_sequence must be >= sequence_length ({sequence_length}), "
+                f"frames_per_sequence must be >= (sequence_length - 1) * frame_stride + 1 ({span}), "
                 f"got {frames_per_sequence}"
             )
         self.families = _check_families(families)
         self.seeds = train_seeds(num_sequences, base_seed)
         self.sequence_length = sequence_length
-        self.half = sequence_length // 2
+        self.frame_stride = frame_stride
+        self.half = (sequence_length // 2) * frame_stride
         self.per_sequence = frames_per_sequence - 2 * self.half
         self.sequences = _render_all(
             self.seeds,
@@ -190,7 +198,7 @@ class SyntheticSnippets(Dataset):
             progress,
             "training sequences",
         )
-        offsets = [o for o in range(-self.half, self.half + 1) if o != 0]
+        offsets = [o for o in range(-self.half, self.half + 1, frame_stride) if o != 0]
         self._offsets = torch.tensor(offsets)
 
     def __len__(self) -> int:
