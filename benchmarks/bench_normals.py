@@ -21,7 +21,7 @@ from collections.abc import Callable
 import kornia
 import torch
 
-from benchmarks.harness import machine, markdown_table, median_ms, peak_memory_mb, peak_rise_mb
+from benchmarks.harness import machine, markdown_table, median_ms, peak_memory_mb, peak_rise_mb, size_parser
 from depthnormal import depth_to_normal, normal_to_depth, plane_fit_normal
 
 
@@ -90,12 +90,7 @@ def _memory_case(name: str, mode: str, batch: int, height: int, width: int) -> N
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--batch", type=int, default=4)
-    parser.add_argument("--height", type=int, default=128)
-    parser.add_argument("--width", type=int, default=416)
+    parser = size_parser(__doc__)
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--no-compile", action="store_true")
     parser.add_argument("--no-memory", action="store_true")

@@ -14,12 +14,11 @@ vectors and the explainability logits, as in training.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import torch
 
-from benchmarks.harness import machine, markdown_table, median_ms
+from benchmarks.harness import machine, markdown_table, median_ms, size_parser
 from depthnormal import inverse_warp, pose_vec_to_matrix
 from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
 
@@ -40,12 +39,7 @@ def make_inputs(batch: int, height: int, width: int, scales: int, sources: int, 
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--batch", type=int, default=4)
-    parser.add_argument("--height", type=int, default=128)
-    parser.add_argument("--width", type=int, default=416)
+    parser = size_parser(__doc__)
     parser.add_argument("--scales", type=int, default=4)
     parser.add_argument("--sources", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=10)

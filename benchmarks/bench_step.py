@@ -16,26 +16,20 @@ throughput claim, and our target of at most 1.10 at the paper's size).
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
 
 import torch
 
-from benchmarks.harness import machine, markdown_table
+from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
 from depthnormal.sfm.data.datasets import SyntheticSnippets
 from depthnormal.sfm.train import TrainConfig, build_models, training_step
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--batch", type=int, default=4)
-    parser.add_argument("--height", type=int, default=128)
-    parser.add_argument("--width", type=int, default=416)
+    parser = size_parser(__doc__)
     parser.add_argument("--net-width", type=float, default=1.0)
     parser.add_argument("--recipe", default="paper", help="objective options of this recipe (default: paper)")
     parser.add_argument("--repeats", type=int, default=5)

@@ -12,6 +12,7 @@ they are confined to the measuring process.)
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import statistics
@@ -21,6 +22,20 @@ import time
 from collections.abc import Callable
 
 import torch
+
+
+def size_parser(description: str | None, *, height: int = 128, width: int = 416) -> argparse.ArgumentParser:
+    """An argument parser with the ``--batch``, ``--height`` and ``--width`` every benchmark takes.
+
+    Defaults are the paper's training size (batch 4, 128 x 416).
+    """
+    parser = argparse.ArgumentParser(
+        description=description, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--batch", type=int, default=4)
+    parser.add_argument("--height", type=int, default=height)
+    parser.add_argument("--width", type=int, default=width)
+    return parser
 
 
 def machine() -> str:
