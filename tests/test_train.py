@@ -80,6 +80,18 @@ def test_resume_refuses_a_different_configuration(tmp_path):
         train(tiny(tmp_path, net_width=0.25), resume=first.checkpoint, progress=False)
 
 
+def test_checkpoints_from_before_the_newer_fields_resume_with_their_behaviour(tmp_path):
+    first = train(tiny(tmp_path, stage1_steps=2, stage2_steps=0, normalise_depth=False), progress=False)
+    state = load_checkpoint(first.checkpoint)
+    for key in ("frame_stride", "normalise_depth", "warmup_steps", "max_grad_norm"):
+        del state["config"][key]  # as written before these options existed
+    save_checkpoint(first.checkpoint, state)
+    resumed = train(tiny(tmp_path, normalise_depth=False), resume=first.checkpoint, progress=False)
+    assert resumed.steps == 10
+    with pytest.raises(ValueError, match="normalise_depth"):
+        train(tiny(tmp_path), resume=first.checkpoint, progress=False)
+
+
 def test_ablations_can_share_stage_one_exactly(tmp_path):
     ablation = {**TrainConfig().objective, "layer_alpha": 0.0, "normal_smoothness": False}
     straight = train(tiny(tmp_path / "a", objective=ablation), progress=False)

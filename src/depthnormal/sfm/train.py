@@ -630,7 +630,14 @@ _RESUME_FREE = {"out_dir", "log_every", "val_every", "val_batches", "preview_eve
                 "max_minutes", "num_workers", "device", "stage2_steps", "stage1_steps"}  # fmt: skip
 
 
+# Fields added after checkpoints were first written, with the behaviour runs had before
+# them: a checkpoint's config.json without one of these keys was trained with this value.
+_BEFORE_FIELD: dict[str, Any] = {"frame_stride": 1, "normalise_depth": False, "warmup_steps": 0,
+                                 "max_grad_norm": None}  # fmt: skip
+
+
 def _check_resumable(saved: dict[str, Any], config: TrainConfig, step: int) -> None:
+    saved = {**_BEFORE_FIELD, **saved}
     current = dataclasses.asdict(config)
     different = sorted(
         k for k in current if k not in _RESUME_FREE and k != "objective" and saved.get(k) != current[k]
