@@ -25,6 +25,7 @@ import torch
 from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
 from depthnormal.sfm.data.datasets import SyntheticSnippets
+from depthnormal.sfm.models import count_parameters
 from depthnormal.sfm.train import TrainConfig, build_models, training_step
 
 
@@ -51,7 +52,9 @@ def main(argv: list[str] | None = None) -> None:
 
     def step(objective: DepthNormalLoss) -> float:
         start = time.perf_counter()
-        total, _, _ = training_step(disp_net, pose_net, objective, batch)
+        total, _, _ = training_step(
+            disp_net, pose_net, objective, batch, normalise_depth=config.normalise_depth
+        )
         optimiser.zero_grad(set_to_none=True)
         total.backward()
         optimiser.step()
@@ -67,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
     medians = {name: 1e3 * statistics.median(t) for name, t in times.items()}
     base = medians["baseline step (Eq. 7, no d-n)"]
     rows = [[name, f"{ms:.0f}", f"{ms / base:.3f}"] for name, ms in medians.items()]
-    params = sum(p.numel() for p in [*disp_net.parameters(), *pose_net.parameters()])
+    params = count_parameters(disp_net) + count_parameters(pose_net)
     print(
         f"B={args.batch}, {args.height}x{args.width}, net width {args.net_width} ({params:,} parameters), "
         f"{args.recipe} objective, {args.repeats} interleaved repeats, float32, CPU ({machine()})\n"

@@ -90,9 +90,10 @@ def main(argv: list[str] | None = None) -> None:
                 families=(family,),
                 frame_stride=stride,
             )
-            poses = torch.stack([data[i]["poses"] for i in range(len(data))])
-            depth = torch.stack([data[i]["depth"].median() for i in range(len(data))])
-            baseline = (poses[:, :, :3, 3].norm(dim=-1).mean(dim=1) / depth).mean().item()
+            items = [data[i] for i in range(len(data))]
+            translation = torch.stack([it["poses"][:, :3, 3].norm(dim=-1).mean() for it in items])
+            depth = torch.stack([it["depth"].median() for it in items])
+            baseline = (translation / depth).mean().item()
             r = photometric_contrast(data)
             rows.append([
                 family, str(stride), f"{baseline:.4f}", f"{r['truth']:.4f}", f"{r['constant']:.4f}",

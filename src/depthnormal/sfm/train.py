@@ -11,9 +11,10 @@ code (the paper's :math:`2 \times 10^{-3}` is likely another typo).
 :class:`TrainConfig` defaults and the main job's) trains width-0.25 networks at
 64×208 on the synthetic street scenes in about ten minutes on a 2-core CPU; to
 learn anything in so few steps it uses learning rate :math:`10^{-3}`, an SSIM +
-L1 photometric term (SSIM share 0.85), and the paper's regularisers scaled by
+L1 photometric term (SSIM share 0.85), the paper's regularisers scaled by
 1/50 with their ratios kept (:math:`\lambda_s = 0.01`, :math:`\lambda_n = 0.02`,
-:math:`\lambda_g = \lambda_s`). With the paper's weights the disparity
+:math:`\lambda_g = \lambda_s`), and depth normalised by its mean
+(``normalise_depth``). With the paper's weights the disparity
 smoothness saturates the disparity sigmoid within a few hundred steps (depth
 pinned at its floor, no better than a constant), and :math:`\lambda_n = 1`
 flattens the normals at the start of stage 2 at the cost of the depth (measured;
@@ -134,7 +135,8 @@ class TrainConfig:
             objective (Wang et al., CVPR 2018). Monocular depth and translation share
             one unknown scale; without this, the photometric loss can shrink every
             depth faster than the translation grows, until DispNet's sigmoid
-            saturates at the 0.1 floor and learning stops (``docs/reproduce.rst``).
+            saturates at the 0.1 floor and learning stops (measured in the *Training
+            on the synthetic scenes* tutorial).
             Normalised, the global scale is a direction the loss cannot see, and the
             translation carries it. Evaluation median-scales, so it is unaffected.
             On in the ``"quick"`` recipe; off in ``"paper"`` (SfMLearner has none).
@@ -146,11 +148,10 @@ class TrainConfig:
         beta2: Adam beta 2.
         adam_eps: Adam epsilon.
         warmup_steps: steps over which the learning rate rises linearly from
-            ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none). Without
-            normalisation layers, DispNet's early Adam steps at the full rate can
-            kill its ReLUs or blow its activations up, and the disparity sigmoid then
-            saturates for good (``docs/reproduce.rst`` shows both on the synthetic
-            scenes); a warm-up is the standard remedy (Goyal et al., 2017).
+            ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none; Goyal et
+            al., 2017). It does not prevent the depth collapse that
+            ``normalise_depth`` prevents (measured in the *Training on the synthetic
+            scenes* tutorial).
         max_grad_norm: clip the global gradient norm of both networks to this
             value before each step (None: no clipping).
         stage1_steps: steps with the Eq. 7 objective.
@@ -632,8 +633,8 @@ _RESUME_FREE = {"out_dir", "log_every", "val_every", "val_batches", "preview_eve
 
 # Fields added after checkpoints were first written, with the behaviour runs had before
 # them: a checkpoint's config.json without one of these keys was trained with this value.
-_BEFORE_FIELD: dict[str, Any] = {"frame_stride": 1, "normalise_depth": False, "warmup_steps": 0,
-                                 "max_grad_norm": None}  # fmt: skip
+_BEFORE_FIELD: dict[str, Any] = {"frame_stride": 1, "normalise_depth": False, "translation_scale": 0.01,
+                                 "warmup_steps": 0, "max_grad_norm": None}  # fmt: skip
 
 
 def _check_resumable(saved: dict[str, Any], config: TrainConfig, step: int) -> None:
