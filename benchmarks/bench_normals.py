@@ -48,7 +48,7 @@ def cases(depth, image, K, normals) -> dict[str, tuple[Callable, tuple]]:
         ),
         "depth_to_normal (8 nb, edge-aware)": (lambda d: depth_to_normal(d, K, image), (depth,)),
         "depth_to_normal (4 nb, no image)": (
-            lambda d: depth_to_normal(d, K, neighbours=4),
+            lambda d: depth_to_normal(d, K, neighbors=4),
             (depth,),
         ),
         "normal_to_depth (edge-aware)": (

@@ -25,8 +25,8 @@ import time
 import torch
 
 from benchmarks.harness import machine, markdown_table
-from depthnormal.sfm.data.scenes import FAMILIES, make_scene
-from depthnormal.sfm.data.synthetic import default_intrinsics, render_frame, render_sequence
+from depthnormal.synthetic.render import default_intrinsics, render_frame, render_sequence
+from depthnormal.synthetic.scenes import FAMILIES, make_scene
 
 
 def serial_ms(

@@ -24,9 +24,9 @@ import torch
 
 from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
-from depthnormal.sfm.data.datasets import SyntheticSnippets
 from depthnormal.sfm.models import count_parameters
 from depthnormal.sfm.train import TrainConfig, build_models, training_step
+from depthnormal.synthetic.datasets import SyntheticSnippets
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> None:
     batch = {k: torch.stack([it[k] for it in items]) for k in ("target", "sources", "intrinsics")}
     torch.manual_seed(0)
     disp_net, pose_net = build_models(config)
-    optimiser = torch.optim.Adam([*disp_net.parameters(), *pose_net.parameters()], lr=config.learning_rate)
+    optimizer = torch.optim.Adam([*disp_net.parameters(), *pose_net.parameters()], lr=config.learning_rate)
     objectives = {
         "baseline step (Eq. 7, no d-n)": DepthNormalLoss(config.objective_config(1)),
         "full step (Eq. 9)": DepthNormalLoss(config.objective_config(2)),
@@ -53,11 +53,11 @@ def main(argv: list[str] | None = None) -> None:
     def step(objective: DepthNormalLoss) -> float:
         start = time.perf_counter()
         total, _, _ = training_step(
-            disp_net, pose_net, objective, batch, normalise_depth=config.normalise_depth
+            disp_net, pose_net, objective, batch, normalize_depth=config.normalize_depth
         )
-        optimiser.zero_grad(set_to_none=True)
+        optimizer.zero_grad(set_to_none=True)
         total.backward()
-        optimiser.step()
+        optimizer.step()
         return time.perf_counter() - start
 
     for objective in objectives.values():  # warm-up

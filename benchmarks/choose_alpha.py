@@ -6,11 +6,11 @@ edge-awareness (``exp(-0.1)`` = 0.90 across a black-to-white edge) and for
 ``[0, 255]`` it equals ``alpha = 25.5`` here. This script measures the trade-off
 on scenes with exact ground truth:
 
-* depth steps that coincide with colour edges (where edge weights help),
-* textured surfaces whose colour edges are *not* depth edges (where weights
-  discard neighbours that were right to use),
+* depth steps that coincide with color edges (where edge weights help),
+* textured surfaces whose color edges are *not* depth edges (where weights
+  discard neighbors that were right to use),
 * multiplicative depth noise, as in a network's prediction (where discarding
-  neighbours costs averaging).
+  neighbors costs averaging).
 
 Usage::
 
@@ -46,7 +46,7 @@ def _unit(v):
 
 
 def scene(seed: int, h: int = 96, w: int = 288, texture: float = 0.15):
-    """Planes and a sphere with depth steps on colour edges and texture off them."""
+    """Planes and a sphere with depth steps on color edges and texture off them."""
     g = torch.Generator().manual_seed(seed)
     K = torch.tensor(
         [[0.6 * w, 0.0, w / 2 - 0.5], [0.0, 0.6 * w, h / 2 - 0.5], [0.0, 0.0, 1.0]],
@@ -74,18 +74,18 @@ def scene(seed: int, h: int = 96, w: int = 288, texture: float = 0.15):
         depth = torch.where(closer, t, depth)
         normal = torch.where(closer, n.view(3, 1, 1), normal)
         label = torch.where(closer, torch.full_like(label, i), label)
-    centre, radius = torch.tensor([-2.0, 0.2, 7.0], dtype=torch.float64), 1.3
-    rr, rc = (r * r).sum(0), torch.einsum("c,chw->hw", centre, r)
-    disc = rc * rc - rr * ((centre * centre).sum() - radius**2)
+    center, radius = torch.tensor([-2.0, 0.2, 7.0], dtype=torch.float64), 1.3
+    rr, rc = (r * r).sum(0), torch.einsum("c,chw->hw", center, r)
+    disc = rc * rc - rr * ((center * center).sum() - radius**2)
     t = torch.where(disc > 0, (rc - disc.clamp_min(0).sqrt()) / rr, torch.full_like(rr, float("inf")))
     closer = t < depth
     depth = torch.where(closer, t, depth)
-    sn = t * r - centre.view(3, 1, 1)
+    sn = t * r - center.view(3, 1, 1)
     normal = torch.where(closer, sn / sn.norm(dim=0), normal)
     label = torch.where(closer, torch.full_like(label, 5), label)
 
-    # Colours: one base colour per surface (colour edges on depth edges) and stripes
-    # fixed to the surface (colour edges off depth edges), plus sensor noise.
+    # Colors: one base color per surface (color edges on depth edges) and stripes
+    # fixed to the surface (color edges off depth edges), plus sensor noise.
     base = torch.rand(6, 3, generator=g, dtype=torch.float64) * 0.6 + 0.2
     p = depth * r
     stripes = (torch.sin(2.3 * p[0] + 1.7 * p[2]) * torch.sin(3.1 * p[1] + 0.7 * p[2]) > 0).double()

@@ -66,7 +66,7 @@ def _status_mb(key: str) -> float:
 
 def peak_rise_mb(fn: Callable[[], object]) -> float:
     """Inside a memory subprocess: resident-set peak that one call of ``fn`` adds (MB)."""
-    fn()  # warm-up: lazy initialisation, compilation, allocator state
+    fn()  # warm-up: lazy initialization, compilation, allocator state
     with open("/proc/self/clear_refs", "w") as f:
         f.write("5")  # reset the high-water mark VmHWM to the current resident set
     before = _status_mb("VmRSS")

@@ -28,7 +28,7 @@ import torch
 
 from benchmarks.harness import machine, markdown_table
 from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
-from depthnormal.sfm.data.datasets import SyntheticSnippets
+from depthnormal.synthetic.datasets import SyntheticSnippets
 
 STRIDES = (1, 2, 5, 10)
 
@@ -95,13 +95,27 @@ def main(argv: list[str] | None = None) -> None:
             depth = torch.stack([it["depth"].median() for it in items])
             baseline = (translation / depth).mean().item()
             r = photometric_contrast(data)
-            rows.append([
-                family, str(stride), f"{baseline:.4f}", f"{r['truth']:.4f}", f"{r['constant']:.4f}",
-                f"{r['doubled']:.4f}", f"**{100 * r['contrast']:.0f} %**",
-            ])  # fmt: skip
+            rows.append(
+                [
+                    family,
+                    str(stride),
+                    f"{baseline:.4f}",
+                    f"{r['truth']:.4f}",
+                    f"{r['constant']:.4f}",
+                    f"{r['doubled']:.4f}",
+                    f"**{100 * r['contrast']:.0f} %**",
+                ]
+            )
     print(f"{machine()}; {args.height}x{args.width}, {args.sequences} sequences per row, true poses\n")
-    header = ["family", "frame stride", "translation / median depth", "L(truth)", "L(constant)",
-              "L(2 x truth)", "contrast"]  # fmt: skip
+    header = [
+        "family",
+        "frame stride",
+        "translation / median depth",
+        "L(truth)",
+        "L(constant)",
+        "L(2 x truth)",
+        "contrast",
+    ]
     print(markdown_table(header, rows))
 
 

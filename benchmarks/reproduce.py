@@ -39,9 +39,9 @@ from typing import Any
 import torch
 
 from depthnormal import DEFAULT_ALPHA
-from depthnormal.sfm.data.datasets import SyntheticEvaluation
 from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor
 from depthnormal.sfm.train import TrainConfig, build_datasets, train
+from depthnormal.synthetic.datasets import SyntheticEvaluation
 
 # The paper's Table 1 rows, the full model, and the Eq. 7 baseline, as objective options.
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -66,7 +66,7 @@ NORMAL_KEYS = (
 NORMAL_LABELS = ("Mean°", "Median°", "<11.25°", "<22.5°", "<30°")
 # The room camera moves ~1.7 cm per frame: at 64x208 the ground-truth depth lowers the
 # photometric loss only 3 % below a constant depth's (street: 52 %), so depth is
-# barely observable from neighbouring frames. Every 5th frame gives 21 %
+# barely observable from neighboring frames. Every 5th frame gives 21 %
 # (``python -m benchmarks.observability``), as NYUv2 training subsamples its video.
 FAMILY_DATA: dict[str, dict[str, Any]] = {
     "street": {},
@@ -92,8 +92,14 @@ def _stage1_key(config: TrainConfig) -> str:
     return json.dumps(dataclasses.asdict(config.objective_config(1).effective()), sort_keys=True, default=str)
 
 
-def run_family_seed(base: TrainConfig, family: str, seed: int, variants: dict[str, dict[str, Any]],
-                    out: Path, test_scenes: int) -> dict[str, Any]:  # fmt: skip
+def run_family_seed(
+    base: TrainConfig,
+    family: str,
+    seed: int,
+    variants: dict[str, dict[str, Any]],
+    out: Path,
+    test_scenes: int,
+) -> dict[str, Any]:
     """Train every variant for one family and seed; returns test metrics and curves."""
     results: dict[str, Any] = {}
     stage1: dict[str, Path] = {}
@@ -103,9 +109,13 @@ def run_family_seed(base: TrainConfig, family: str, seed: int, variants: dict[st
     )
     for name, options in variants.items():
         config = dataclasses.replace(
-            base, family=family, seed=seed, objective={**base.objective, **options}, **FAMILY_DATA[family],
+            base,
+            family=family,
+            seed=seed,
+            objective={**base.objective, **options},
+            **FAMILY_DATA[family],
             out_dir=str(out / family / f"seed{seed}" / _slug(name)),
-        )  # fmt: skip
+        )
         key = _stage1_key(config)
         started = time.perf_counter()
         if data is None:  # rendered once per family and seed, shared by every variant
@@ -182,7 +192,7 @@ def steps_to_reach(curve: list[tuple[int, float]], target: float) -> int | None:
     return next((s for s, v in curve if v <= target), None)
 
 
-def summarise(
+def summarize(
     all_results: dict[str, dict[int, dict[str, Any]]], sweep: dict[str, str], fmt: str = "md"
 ) -> tuple[str, dict]:
     """Tables (Markdown, or reStructuredText with ``fmt="rst"``) and a JSON summary."""
@@ -286,10 +296,17 @@ def main(argv: list[str] | None = None) -> None:
         args.stage1_steps, args.stage2_steps, args.val_every, args.test_scenes = 20, 10, 10, 2
         args.sweep_families = ["street"]
     base = TrainConfig(
-        height=args.height, width=args.width, net_width=args.net_width, stage1_steps=args.stage1_steps,
-        stage2_steps=args.stage2_steps, val_every=args.val_every, val_sequences=8, preview_every=0,
-        checkpoint_every=0, log_every=100,
-    )  # fmt: skip
+        height=args.height,
+        width=args.width,
+        net_width=args.net_width,
+        stage1_steps=args.stage1_steps,
+        stage2_steps=args.stage2_steps,
+        val_every=args.val_every,
+        val_sequences=8,
+        preview_every=0,
+        checkpoint_every=0,
+        log_every=100,
+    )
     sweep_variants, sweep = alpha_sweep()
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
@@ -306,18 +323,23 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `python benchmarks/reproduce.py {' '.join(sys.argv[1:] if argv is None else argv)}`; "
         f"{args.height}x{args.width}, net width {args.net_width}, {args.stage1_steps} + {args.stage2_steps} "
         f"steps, batch {base.batch_size}, seeds {args.seeds}, quick recipe objective {base.objective}, "
-        f"normalised depth {base.normalise_depth}, per-family data {FAMILY_DATA}; "
+        f"normalized depth {base.normalize_depth}, per-family data {FAMILY_DATA}; "
         f"{torch.get_num_threads()} threads; {minutes:.1f} min in all.\n"
     )
     extra = {"args": vars(args) | {"out": str(args.out)}, "minutes": minutes}
     write_outputs(all_results, sweep, args.out, header, extra)
 
 
-def write_outputs(all_results: dict[str, dict[int, dict[str, Any]]], sweep: dict[str, str], out: Path,
-                  header: str, extra: dict[str, Any]) -> None:  # fmt: skip
+def write_outputs(
+    all_results: dict[str, dict[int, dict[str, Any]]],
+    sweep: dict[str, str],
+    out: Path,
+    header: str,
+    extra: dict[str, Any],
+) -> None:
     """``results.md``, ``results.rst`` (for the docs), ``results.json`` and the plot."""
-    tables, summary = summarise(all_results, sweep)
-    rst, _ = summarise(all_results, sweep, fmt="rst")
+    tables, summary = summarize(all_results, sweep)
+    rst, _ = summarize(all_results, sweep, fmt="rst")
     (out / "results.md").write_text(header + "\n" + tables)
     (out / "results.rst").write_text(rst)
     record = {**extra, "header": header, "sweep": sweep, "results": summary}

@@ -8,7 +8,7 @@ Usage::
 For each family and dtype, renders 3-frame sequences and prints a Markdown table of
 
 * the angle (degrees) between ``depth_to_normal(GT depth)`` and the GT normals on planar
-  interiors (pixels whose 3x3 neighbourhood lies on one planar surface): max and mean;
+  interiors (pixels whose 3x3 neighborhood lies on one planar surface): max and mean;
 * the photometric error ``mean_c |inverse_warp(source) - target|`` of warping frames 0
   and 2 into frame 1 with the GT depth and pose, where ``valid`` and unoccluded (the
   warped source depth within 1% of the point's z in the source camera): mean and 99th
@@ -26,8 +26,8 @@ import torch
 
 from benchmarks.harness import machine, markdown_table
 from depthnormal import back_project, depth_to_normal, inverse_warp
-from depthnormal.sfm.data.scenes import FAMILIES
-from depthnormal.sfm.data.synthetic import planar_interior, render_sequence
+from depthnormal.synthetic.render import planar_interior, render_sequence
+from depthnormal.synthetic.scenes import FAMILIES
 
 
 def measure(family: str, seeds: int, height: int, width: int, dtype: torch.dtype) -> list[str]:

@@ -22,13 +22,13 @@ def sphere_normals(size: int = 96) -> torch.Tensor:
     """Normals of a ray-cast sphere before a fronto-parallel wall, by edge-aware depth_to_normal."""
     K = torch.tensor([[1.2 * size, 0.0, (size - 1) / 2], [0.0, 1.2 * size, (size - 1) / 2], [0.0, 0.0, 1.0]])
     r = pixel_rays(K, size, size)
-    centre, radius = torch.tensor([0.0, 0.0, 4.0]).view(1, 3, 1, 1), 1.2
-    rr, rc = (r * r).sum(1, keepdim=True), (r * centre).sum(1, keepdim=True)
+    center, radius = torch.tensor([0.0, 0.0, 4.0]).view(1, 3, 1, 1), 1.2
+    rr, rc = (r * r).sum(1, keepdim=True), (r * center).sum(1, keepdim=True)
     disc = rc * rc - rr * (16.0 - radius**2)
     hit = (rc - disc.clamp_min(0).sqrt()) / rr
     on_sphere = disc > 0
     depth = torch.where(on_sphere, hit, torch.full_like(hit, 6.0))
-    # A two-colour guide image makes the silhouette an edge the layer respects.
+    # A two-color guide image makes the silhouette an edge the layer respects.
     image = on_sphere.float().expand(1, 3, size, size)
     return depth_to_normal(depth, K, image)
 
@@ -37,7 +37,7 @@ def main() -> None:
     STATIC.mkdir(exist_ok=True)
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.4))
 
-    # Left: the image grid with pixel centres and the camera axes.
+    # Left: the image grid with pixel centers and the camera axes.
     for u in range(5):
         for v in range(4):
             left.add_patch(plt.Rectangle((u - 0.5, v - 0.5), 1, 1, fill=False, lw=0.8, color="0.6"))
@@ -57,9 +57,9 @@ def main() -> None:
     left.set_ylim(4.2, -1.4)
     left.set_aspect("equal")
     left.axis("off")
-    left.set_title("pixel (u, v): column u, row v, centre at integers", fontsize=10)
+    left.set_title("pixel (u, v): column u, row v, center at integers", fontsize=10)
 
-    # Right: normal colours on a sphere, computed by the library.
+    # Right: normal colors on a sphere, computed by the library.
     normals = sphere_normals()
     right.imshow(((1 - normals[0]) / 2).clamp(0, 1).permute(1, 2, 0).numpy())
     right.set_title("normals face the camera; RGB = (1 - N) / 2", fontsize=10)

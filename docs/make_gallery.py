@@ -15,14 +15,14 @@ import numpy as np
 import torch
 from PIL import Image
 
-from depthnormal.sfm.data import (
+from depthnormal.formats.kitti import (
     project_velodyne,
     read_kitti_calibration,
     read_velodyne,
-    render_sequence,
     velodyne_to_image,
-    write_kitti_raw,
 )
+from depthnormal.synthetic import render_sequence
+from depthnormal.synthetic.export import write_kitti_raw
 from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb
 
 STATIC = pathlib.Path(__file__).parent / "_static"

@@ -37,9 +37,14 @@ def main() -> None:
     if not (prepared / "train.txt").is_file():
         print(prepare_kitti(args.raw, prepared, height=paper.height, width=paper.width))
     config = TrainConfig.from_recipe(
-        "paper", data="kitti", data_dir=str(prepared), net_width=args.net_width,
-        stage1_steps=args.stage1_steps, stage2_steps=args.stage2_steps, out_dir=str(args.out / "train"),
-    )  # fmt: skip
+        "paper",
+        data="kitti",
+        data_dir=str(prepared),
+        net_width=args.net_width,
+        stage1_steps=args.stage1_steps,
+        stage2_steps=args.stage2_steps,
+        out_dir=str(args.out / "train"),
+    )
     result = train(config)
     result.disp_net.eval()
     test_set = KittiEigenTest(args.raw, args.eigen_list)

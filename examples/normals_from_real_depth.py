@@ -28,7 +28,7 @@ def angle_deg(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def to_rgb(normals: torch.Tensor):
-    """(1, 3, H, W) camera-facing unit normals -> (H, W, 3) colours (1 - N) / 2.
+    """(1, 3, H, W) camera-facing unit normals -> (H, W, 3) colors (1 - N) / 2.
 
     Facing the camera is blue, facing up green, facing left red (docs: Conventions).
     """

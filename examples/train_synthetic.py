@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from depthnormal.sfm.data.datasets import SyntheticEvaluation
 from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor, metrics_table
 from depthnormal.sfm.train import TrainConfig, train
+from depthnormal.synthetic.datasets import SyntheticEvaluation
 
 
 def main() -> None:
@@ -28,9 +28,12 @@ def main() -> None:
     args = parser.parse_args()
 
     config = dataclasses.replace(
-        TrainConfig(), out_dir=args.out, stage1_steps=args.stage1_steps, stage2_steps=args.stage2_steps,
+        TrainConfig(),
+        out_dir=args.out,
+        stage1_steps=args.stage1_steps,
+        stage2_steps=args.stage2_steps,
         family=args.family,
-    )  # fmt: skip
+    )
     result = train(config)
     held_out = SyntheticEvaluation(
         16, 1, config.height, config.width, families=config.families, base_seed=config.seed

@@ -50,7 +50,7 @@ def angle_deg(a: Tensor, b: Tensor, dim: int = 1) -> Tensor:
 def function_surface(
     f: Callable[[Tensor, Tensor], Tensor], K: Tensor, height: int, width: int
 ) -> tuple[Tensor, Tensor]:
-    """Depth D = f(x, y) on normalised coordinates and its exact normals.
+    """Depth D = f(x, y) on normalized coordinates and its exact normals.
 
     phi(x, y) = f (x, y, 1); the tangents d phi / dx and d phi / dy come from autograd
     of f, and their cross product, turned to face the camera, is the true normal.
@@ -69,10 +69,10 @@ def function_surface(
     return depth[None, None], (n / n.norm(dim=0))[None]
 
 
-def sphere(K: Tensor, height: int, width: int, centre=(0.0, 0.0, 5.0), radius: float = 3.0):
+def sphere(K: Tensor, height: int, width: int, center=(0.0, 0.0, 5.0), radius: float = 3.0):
     """Ray-cast depth and outward normals of a sphere filling the view."""
     r = rays(K, height, width)
-    c = torch.tensor(centre, dtype=K.dtype).view(3, 1, 1)
+    c = torch.tensor(center, dtype=K.dtype).view(3, 1, 1)
     rr = (r * r).sum(0)
     rc = (r * c).sum(0)
     disc = rc * rc - rr * ((c * c).sum() - radius * radius)
@@ -93,7 +93,7 @@ def sinusoid(K: Tensor, height: int, width: int):
 
 
 def view_intrinsics(height: int, width: int, fov_x_deg: float = 60.0, dtype=torch.float64):
-    """Intrinsics with a fixed field of view at any resolution (fx != fy, off-centre)."""
+    """Intrinsics with a fixed field of view at any resolution (fx != fy, off-center)."""
     fx = (width / 2) / math.tan(math.radians(fov_x_deg) / 2)
     return intrinsics(fx, 1.1 * fx, 0.47 * (width - 1), 0.53 * (height - 1), dtype)
 
@@ -122,3 +122,19 @@ def textured_plane_view(
     X = origin.view(3, 1, 1) + s * direction
     texture = 0.5 + 0.25 * torch.sin(1.3 * X[0] + 0.4 * X[1]) * torch.cos(1.1 * X[1])
     return texture[None, None], s[None, None]  # ray z = 1: the ray parameter is the camera z
+
+
+def step_scene(contrast: float = 0.8, noise: float = 0.02):
+    """Two planes meeting at a depth step on column 20 that is also a color edge."""
+    h, w, edge = 24, 40, 20
+    K = intrinsics(60.0, 66.0, 19.3, 11.6)
+    left_n, right_n = unit([0.25, -0.1, -1.0]), unit([-0.3, 0.2, -1.0])
+    left = plane_depth(left_n, -4.0, K, h, w)
+    right = plane_depth(right_n, -6.5, K, h, w)
+    cols = torch.arange(w).view(1, 1, 1, w)
+    depth = torch.where(cols < edge, left, right)
+    g = torch.Generator().manual_seed(3)
+    base = torch.where(cols < edge, 0.1, 0.1 + contrast).expand(1, 3, h, w)
+    image = (base + noise * torch.rand(1, 3, h, w, generator=g)).clamp(0, 1).double()
+    truth = torch.where(cols < edge, left_n.view(1, 3, 1, 1), right_n.view(1, 3, 1, 1))
+    return depth, image, K, truth.expand(1, 3, h, w), edge

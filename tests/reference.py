@@ -34,7 +34,7 @@ def _weight(image, v, u, vj, uj, alpha):
     return float(np.exp(-alpha * np.abs(image[:, vj, uj] - image[:, v, u]).mean()))
 
 
-def depth_to_normal(depth, K, image=None, alpha=0.0, neighbours=8, dilation=1):
+def depth_to_normal(depth, K, image=None, alpha=0.0, neighbors=8, dilation=1):
     """depth (H, W), K (3, 3), image (C, H, W) -> normals (3, H, W)."""
     h, w = depth.shape
     pts = _points(depth, K)
@@ -45,7 +45,7 @@ def depth_to_normal(depth, K, image=None, alpha=0.0, neighbours=8, dilation=1):
 
     for v in range(h):
         for u in range(w):
-            if neighbours == 8:
+            if neighbors == 8:
                 complete = [p for p in PAPER if inside(v, u, p[0]) and inside(v, u, p[1])]
                 pairs = list(complete)
                 if len(complete) < 4:
@@ -64,12 +64,12 @@ def depth_to_normal(depth, K, image=None, alpha=0.0, neighbours=8, dilation=1):
 
 
 def normal_to_depth(
-    depth, normals, K, image=None, alpha=0.0, neighbours=8, dilation=1, max_ratio=2.0, eps=1e-3
+    depth, normals, K, image=None, alpha=0.0, neighbors=8, dilation=1, max_ratio=2.0, eps=1e-3
 ):
     """depth (H, W), normals (3, H, W) -> refined depth (H, W), weights (K, H, W)."""
     h, w = depth.shape
     Kinv = np.linalg.inv(K)
-    offsets = OFFSETS_8 if neighbours == 8 else OFFSETS_4
+    offsets = OFFSETS_8 if neighbors == 8 else OFFSETS_4
     out = depth.copy()
     weights = np.zeros((len(offsets), h, w))
     for v in range(h):

@@ -27,7 +27,7 @@ class PlaneScene:
 @st.composite
 def plane_scenes(draw, min_size: int = 2, max_size: int = 17, max_tilt_deg: float = 70.0):
     """A plane with a random camera-facing normal, offset and intrinsics (fx != fy,
-    off-centre principal point), every pixel seeing it at no more than 80 degrees."""
+    off-center principal point), every pixel seeing it at no more than 80 degrees."""
     height = draw(st.integers(min_size, max_size))
     width = draw(st.integers(min_size, max_size))
     fx = draw(st.floats(20.0, 600.0))
@@ -59,7 +59,7 @@ def plane_scenes(draw, min_size: int = 2, max_size: int = 17, max_tilt_deg: floa
 
 layer_options = st.fixed_dictionaries(
     {
-        "neighbours": st.sampled_from([4, 8]),
+        "neighbors": st.sampled_from([4, 8]),
         "dilation": st.sampled_from([1, 2]),
         "alpha": st.sampled_from([0.0, 1.0, 10.0, 60.0]),
         "use_image": st.booleans(),

@@ -3,15 +3,15 @@ import torch
 from helpers import angle_deg, intrinsics, plane_depth, unit
 
 from depthnormal import depth_to_normal
-from depthnormal.inpaint import fill_invalid_depth, inpaint_depth
-from depthnormal.sfm.data.kitti_calib import (
+from depthnormal.formats.kitti import (
     project_velodyne,
     read_kitti_calibration,
     read_velodyne,
     velodyne_to_image,
 )
-from depthnormal.sfm.data.synthetic import render_sequence
-from depthnormal.sfm.data.writers import write_kitti_raw
+from depthnormal.inpaint import fill_invalid_depth, inpaint_depth
+from depthnormal.synthetic.export import write_kitti_raw
+from depthnormal.synthetic.render import render_sequence
 
 
 def test_plane_is_filled_exactly_inside_known_samples():

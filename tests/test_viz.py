@@ -4,8 +4,8 @@ import torch
 from PIL import Image
 
 from depthnormal.viz import (
-    DEPTH_COLOURS,
-    colourise,
+    DEPTH_COLORS,
+    colorize,
     depth_to_rgb,
     make_panel,
     normals_to_rgb,
@@ -18,14 +18,14 @@ def luminance(rgb):
     return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
 
 
-def test_colour_map_endpoints_and_monotone_luminance():
+def test_color_map_endpoints_and_monotone_luminance():
     x = torch.linspace(0, 1, 501, dtype=torch.float64)
-    rgb = colourise(x)
+    rgb = colorize(x)
     assert rgb.shape == (3, 501)
-    assert torch.allclose(rgb[:, 0], torch.tensor(DEPTH_COLOURS[0], dtype=torch.float64))
-    assert torch.allclose(rgb[:, -1], torch.tensor(DEPTH_COLOURS[-1], dtype=torch.float64))
+    assert torch.allclose(rgb[:, 0], torch.tensor(DEPTH_COLORS[0], dtype=torch.float64))
+    assert torch.allclose(rgb[:, -1], torch.tensor(DEPTH_COLORS[-1], dtype=torch.float64))
     assert bool((luminance(rgb).diff() > 0).all())
-    assert torch.equal(colourise(torch.tensor([-3.0, 7.0])), colourise(torch.tensor([0.0, 1.0])))
+    assert torch.equal(colorize(torch.tensor([-3.0, 7.0])), colorize(torch.tensor([0.0, 1.0])))
 
 
 def test_depth_to_rgb_near_is_bright_for_inverse_depth():
@@ -36,11 +36,11 @@ def test_depth_to_rgb_near_is_bright_for_inverse_depth():
     assert inverse[0] > inverse[-1]
     assert bool((direct.diff() >= -1e-7).all())
     assert direct[0] < direct[-1]
-    # Fixed limits: values outside saturate to the end colours.
+    # Fixed limits: values outside saturate to the end colors.
     fixed = depth_to_rgb(torch.tensor([[[0.5, 2.0, 9.0]]]), vmin=0.25, vmax=1.0)
     assert fixed.shape == (3, 1, 3)
-    assert torch.allclose(fixed[:, 0, 0], torch.tensor(DEPTH_COLOURS[-1]))
-    assert torch.allclose(fixed[:, 0, 2], torch.tensor(DEPTH_COLOURS[0]))
+    assert torch.allclose(fixed[:, 0, 0], torch.tensor(DEPTH_COLORS[-1]))
+    assert torch.allclose(fixed[:, 0, 2], torch.tensor(DEPTH_COLORS[0]))
 
 
 def test_depth_to_rgb_invalid_pixels_are_black_and_checks():

@@ -1,45 +1,22 @@
 """depthnormal: differentiable depth-normal geometry (Yang et al., AAAI 2018).
 
-The layers live in :mod:`depthnormal.geometry` and are re-exported here.
+The core library, importing only torch, kornia and numpy:
+
+* the layers and camera helpers of :mod:`depthnormal.geometry`, re-exported here
+  (``depthnormal.depth_to_normal``, ``depthnormal.inverse_warp``, ...);
+* :mod:`depthnormal.losses` -- the paper's losses and its multi-scale objective;
+* :mod:`depthnormal.metrics` -- KITTI-protocol depth metrics and normal errors;
+* :mod:`depthnormal.viz` -- depth and normal maps as pictures;
+* :func:`inpaint_depth` / :func:`fill_invalid_depth` -- dense depth from sparse or holey depth.
+
+Beside it, :mod:`depthnormal.synthetic` renders video with exact ground truth and
+:mod:`depthnormal.sfm` is the paper's training pipeline; neither is imported here.
 """
 
-from depthnormal.geometry import (
-    DEFAULT_ALPHA,
-    DepthToNormal,
-    InverseWarp,
-    NormalToDepth,
-    PlaneFitNormal,
-    back_project,
-    depth_to_normal,
-    inverse_warp,
-    invert_pose,
-    normal_to_depth,
-    pixel_rays,
-    plane_fit_normal,
-    pose_matrix_to_vec,
-    pose_vec_to_matrix,
-    project,
-    scale_intrinsics,
-)
+from depthnormal import geometry, inpaint, losses, metrics, viz
+from depthnormal.geometry import *  # noqa: F403
+from depthnormal.inpaint import *  # noqa: F403
 
-__version__ = "0.1.0.dev0"
+__version__ = "0.2.0.dev0"
 
-__all__ = [
-    "DEFAULT_ALPHA",
-    "DepthToNormal",
-    "InverseWarp",
-    "NormalToDepth",
-    "PlaneFitNormal",
-    "__version__",
-    "back_project",
-    "depth_to_normal",
-    "inverse_warp",
-    "invert_pose",
-    "normal_to_depth",
-    "pixel_rays",
-    "plane_fit_normal",
-    "pose_matrix_to_vec",
-    "pose_vec_to_matrix",
-    "project",
-    "scale_intrinsics",
-]
+__all__ = [*geometry.__all__, *inpaint.__all__, "__version__", "losses", "metrics", "viz"]

@@ -2,20 +2,20 @@ r"""Filling holes in depth maps: a quick diffusion fill and an image-guided smoo
 
 Sparse ground truth (Velodyne scans, stereo holes) must become dense before the
 depth-to-normal layer can turn it into normal ground truth, as the paper does
-with the colourisation inpainting of the NYUv2 toolbox (Levin et al., 2004).
+with the colorization inpainting of the NYUv2 toolbox (Levin et al., 2004).
 
-* :func:`fill_invalid_depth` copies filled neighbours outwards: fast, keeps every
+* :func:`fill_invalid_depth` copies filled neighbors outwards: fast, keeps every
   value within the measured range, but leaves flat plateaus -- fine for giving
   the layers a positive depth everywhere, wrong for normals.
 * :func:`inpaint_depth` solves for the smoothest *disparity* (inverse depth) that
   keeps the measured pixels, with image-guided weights: each unknown pixel is the
-  weighted mean of its 4 neighbours, :math:`w_{ij} = \exp(-\alpha\,\mathrm{mean}_c
+  weighted mean of its 4 neighbors, :math:`w_{ij} = \exp(-\alpha\,\mathrm{mean}_c
   |I_i - I_j|)`, solved by red-black over-relaxation from coarse to fine. The inverse depth
   of a plane is affine in the pixel coordinates, and affine functions are harmonic,
   so with ``alpha = 0`` a plane sampled all around a hole is filled exactly (where
   a hole reaches the image border, the border acts as a mirror and the fill is
-  only approximately planar); with an image, smoothing stops at colour edges, as in
-  the colourisation method.
+  only approximately planar); with an image, smoothing stops at color edges, as in
+  the colorization method.
 """
 
 from __future__ import annotations
@@ -38,10 +38,10 @@ def _check_valid(depth: Tensor, valid: Tensor) -> None:
 
 
 def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
-    """Fill pixels where ``valid`` is false by repeated averaging of filled neighbours.
+    """Fill pixels where ``valid`` is false by repeated averaging of filled neighbors.
 
     Each pass gives every unfilled pixel that touches a filled one the mean of its
-    filled 3x3 neighbours. Measured pixels are kept; no value leaves the measured
+    filled 3x3 neighbors. Measured pixels are kept; no value leaves the measured
     range. Use :func:`inpaint_depth` where the filled surface's shape matters.
 
     Args:
@@ -70,12 +70,16 @@ def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
     return filled
 
 
-def _neighbour_weights(image: Tensor | None, alpha: float, like: Tensor) -> Tensor:
-    """``(B, 4, H, W)`` weights to the right, left, down and up neighbours (0 outside)."""
+def _neighbor_weights(image: Tensor | None, alpha: float, like: Tensor) -> Tensor:
+    """``(B, 4, H, W)`` weights to the right, left, down and up neighbors (0 outside)."""
     b, _, h, w = like.shape
     ones = torch.ones(b, 1, h, w, dtype=like.dtype, device=like.device)
-    inside = [F.pad(ones[..., :, 1:], (0, 1)), F.pad(ones[..., :, :-1], (1, 0)),
-              F.pad(ones[..., 1:, :], (0, 0, 0, 1)), F.pad(ones[..., :-1, :], (0, 0, 1, 0))]  # fmt: skip
+    inside = [
+        F.pad(ones[..., :, 1:], (0, 1)),
+        F.pad(ones[..., :, :-1], (1, 0)),
+        F.pad(ones[..., 1:, :], (0, 0, 0, 1)),
+        F.pad(ones[..., :-1, :], (0, 0, 1, 0)),
+    ]
     if image is None or alpha == 0:
         return torch.cat(inside, dim=1)
     g = image.to(like.dtype)
@@ -90,14 +94,19 @@ def _relax(x: Tensor, known: Tensor, weights: Tensor, iterations: int, omega: fl
     total = weights.sum(dim=1, keepdim=True).clamp_min(torch.finfo(x.dtype).tiny)
     h, w = x.shape[-2:]
     parity = (torch.arange(h, device=x.device).view(-1, 1) + torch.arange(w, device=x.device)) % 2
-    colours = [(parity == c) & ~known for c in (0, 1)]
+    colors = [(parity == c) & ~known for c in (0, 1)]
     for _ in range(iterations):
-        for free in colours:
-            neighbours = torch.cat(
-                [F.pad(x[..., :, 1:], (0, 1)), F.pad(x[..., :, :-1], (1, 0)),
-                 F.pad(x[..., 1:, :], (0, 0, 0, 1)), F.pad(x[..., :-1, :], (0, 0, 1, 0))], dim=1,
-            )  # fmt: skip
-            mean = (weights * neighbours).sum(dim=1, keepdim=True) / total
+        for free in colors:
+            neighbors = torch.cat(
+                [
+                    F.pad(x[..., :, 1:], (0, 1)),
+                    F.pad(x[..., :, :-1], (1, 0)),
+                    F.pad(x[..., 1:, :], (0, 0, 0, 1)),
+                    F.pad(x[..., :-1, :], (0, 0, 1, 0)),
+                ],
+                dim=1,
+            )
+            mean = (weights * neighbors).sum(dim=1, keepdim=True) / total
             x = torch.where(free, x + omega * (mean - x), x)
     return x
 
@@ -158,7 +167,7 @@ def inpaint_depth(
         else:
             up = F.interpolate(solution, size=d.shape[-2:], mode="bilinear", align_corners=False)
             start = torch.where(known, d, up)
-        solution = _relax(start, known, _neighbour_weights(im, alpha, d), iterations)
+        solution = _relax(start, known, _neighbor_weights(im, alpha, d), iterations)
     assert solution is not None
     filled = 1.0 / solution.clamp_min(torch.finfo(dtype).tiny)
     return torch.where(valid, depth.to(dtype), filled).to(depth.dtype)

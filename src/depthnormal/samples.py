@@ -45,7 +45,7 @@ def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> 
     Depth is :math:`f B / (d + d_{offs})` from the ground-truth disparity ``d``;
     pixels with infinite disparity (no measurement) are marked invalid and filled
     with :func:`fill_invalid_depth`. ``step`` keeps every ``step``-th row and
-    column (so a pixel centre ``u`` becomes ``u / step``, and so do ``f, cx, cy``).
+    column (so a pixel center ``u`` becomes ``u / step``, and so do ``f, cx, cy``).
 
     Args:
         step: subsampling stride (1 keeps the 500 x 741 original).

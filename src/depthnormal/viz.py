@@ -1,10 +1,10 @@
-r"""Pictures of depth and normal maps: colour maps, normal RGB, panels, PNG files.
+r"""Pictures of depth and normal maps: color maps, normal RGB, panels, PNG files.
 
 Conventions:
     Maps are torch tensors ``(B, C, H, W)`` (or ``(C, H, W)``), images float in
     ``[0, 1]``. A normal map is shown as ``RGB = (1 - N) / 2``: blue grows as the surface
     faces the camera, green as it faces up (``-y``), red as it faces left (``-x``); a
-    fronto-parallel surface is ``(0.5, 0.5, 1)``. Depth is shown through a colour map of
+    fronto-parallel surface is ``(0.5, 0.5, 1)``. Depth is shown through a color map of
     its own (dark purple to pale yellow through red, luminance increasing
     monotonically), by default on inverse depth so that near is bright. Panels are
     ``uint8`` arrays ``(H, W, 3)`` ready for :func:`save_png`.
@@ -25,8 +25,8 @@ from torch import Tensor
 from depthnormal._checks import check_floating, check_tensor
 
 __all__ = [
-    "DEPTH_COLOURS",
-    "colourise",
+    "DEPTH_COLORS",
+    "colorize",
     "depth_to_rgb",
     "make_panel",
     "normals_to_rgb",
@@ -34,9 +34,9 @@ __all__ = [
     "to_uint8",
 ]
 
-#: Anchor colours of the depth colour map, from low to high values: a dark-to-light
+#: Anchor colors of the depth color map, from low to high values: a dark-to-light
 #: ramp through purple, red, orange and yellow with strictly increasing luminance.
-DEPTH_COLOURS: tuple[tuple[float, float, float], ...] = (
+DEPTH_COLORS: tuple[tuple[float, float, float], ...] = (
     (0.02, 0.01, 0.08),
     (0.22, 0.05, 0.38),
     (0.52, 0.1, 0.45),
@@ -59,18 +59,18 @@ def _as_batch(x: Tensor, name: str, channels: int | None = None) -> tuple[Tensor
     return x, squeeze
 
 
-def colourise(values: Tensor, colours: Sequence[Sequence[float]] = DEPTH_COLOURS) -> Tensor:
-    """Map values in ``[0, 1]`` to RGB by piecewise-linear interpolation of anchor colours.
+def colorize(values: Tensor, colors: Sequence[Sequence[float]] = DEPTH_COLORS) -> Tensor:
+    """Map values in ``[0, 1]`` to RGB by piecewise-linear interpolation of anchor colors.
 
     Args:
         values: any shape ``S``, clamped to ``[0, 1]``.
-        colours: ``K >= 2`` RGB anchors spaced evenly over ``[0, 1]``.
+        colors: ``K >= 2`` RGB anchors spaced evenly over ``[0, 1]``.
 
     Returns:
         ``(3, *S)`` RGB in ``[0, 1]``, in the dtype of ``values`` (float32 for integers).
 
     Example:
-        >>> colourise(torch.tensor([0.0, 0.5, 1.0]), ((0, 0, 0), (1, 1, 1))).T
+        >>> colorize(torch.tensor([0.0, 0.5, 1.0]), ((0, 0, 0), (1, 1, 1))).T
         tensor([[0.0000, 0.0000, 0.0000],
                 [0.5000, 0.5000, 0.5000],
                 [1.0000, 1.0000, 1.0000]])
@@ -78,9 +78,9 @@ def colourise(values: Tensor, colours: Sequence[Sequence[float]] = DEPTH_COLOURS
     values = check_tensor(values, "values")
     if not values.dtype.is_floating_point:
         values = values.float()
-    table = torch.as_tensor(colours, dtype=values.dtype, device=values.device)
+    table = torch.as_tensor(colors, dtype=values.dtype, device=values.device)
     if table.dim() != 2 or table.shape[1] != 3 or table.shape[0] < 2:
-        raise ValueError(f"colours must be K >= 2 RGB triples, got shape {tuple(table.shape)}")
+        raise ValueError(f"colors must be K >= 2 RGB triples, got shape {tuple(table.shape)}")
     x = torch.nan_to_num(values, nan=0.0).clamp(0, 1) * (table.shape[0] - 1)
     lo = x.floor().long().clamp(0, table.shape[0] - 2)
     w = (x - lo)[..., None]
@@ -95,9 +95,9 @@ def depth_to_rgb(
     vmin: float | None = None,
     vmax: float | None = None,
     valid: Tensor | None = None,
-    colours: Sequence[Sequence[float]] = DEPTH_COLOURS,
+    colors: Sequence[Sequence[float]] = DEPTH_COLORS,
 ) -> Tensor:
-    """Colour-map a depth map (or its inverse).
+    """Color-map a depth map (or its inverse).
 
     Conventions:
         Near is bright with ``inverse=True`` (the default), far is bright otherwise.
@@ -111,10 +111,10 @@ def depth_to_rgb(
     Args:
         depth: ``(B, 1, H, W)`` or ``(1, H, W)``.
         inverse: map inverse depth.
-        vmin: value shown with the first colour.
-        vmax: value shown with the last colour.
+        vmin: value shown with the first color.
+        vmax: value shown with the last color.
         valid: optional bool mask shaped like ``depth``.
-        colours: colour-map anchors (default :data:`DEPTH_COLOURS`).
+        colors: color-map anchors (default :data:`DEPTH_COLORS`).
 
     Returns:
         RGB in ``[0, 1]``, ``(B, 3, H, W)`` or ``(3, H, W)`` like the input.
@@ -125,7 +125,7 @@ def depth_to_rgb(
     Example:
         >>> d = torch.tensor([[[[1.0, 2.0, 4.0]]]])
         >>> rgb = depth_to_rgb(d, vmin=0.25, vmax=1.0)
-        >>> rgb.shape, torch.allclose(rgb[0, :, 0, 0], torch.tensor(DEPTH_COLOURS[-1]))
+        >>> rgb.shape, torch.allclose(rgb[0, :, 0, 0], torch.tensor(DEPTH_COLORS[-1]))
         (torch.Size([1, 3, 1, 3]), True)
     """
     d, squeeze = _as_batch(depth, "depth", channels=1)
@@ -143,7 +143,7 @@ def depth_to_rgb(
         lo = vmin if vmin is not None else (float(torch.quantile(picked, 0.02)) if picked.numel() else 0.0)
         hi = vmax if vmax is not None else (float(torch.quantile(picked, 0.98)) if picked.numel() else 1.0)
         scale = (v - lo) / (hi - lo if hi > lo else 1.0)
-        rgb = colourise(scale[0], colours)
+        rgb = colorize(scale[0], colors)
         out.append(torch.where(m, rgb, torch.zeros_like(rgb)))
     result = torch.stack(out)
     return result[0] if squeeze else result

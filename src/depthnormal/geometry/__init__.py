@@ -7,8 +7,8 @@ from depthnormal.geometry.camera import (
     project,
     scale_intrinsics,
 )
-from depthnormal.geometry.normal_to_depth import NEIGHBOUR_OFFSETS, NormalToDepth, normal_to_depth
-from depthnormal.geometry.normals import DEFAULT_ALPHA, DepthToNormal, depth_to_normal
+from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, DepthToNormal, depth_to_normal
+from depthnormal.geometry.normal_to_depth import NEIGHBOR_OFFSETS, NormalToDepth, normal_to_depth
 from depthnormal.geometry.plane_fit import PlaneFitNormal, plane_fit_normal
 from depthnormal.geometry.pose import (
     check_rigid,
@@ -22,7 +22,7 @@ from depthnormal.geometry.warp import InverseWarp, inverse_warp
 
 __all__ = [
     "DEFAULT_ALPHA",
-    "NEIGHBOUR_OFFSETS",
+    "NEIGHBOR_OFFSETS",
     "DepthToNormal",
     "InverseWarp",
     "NormalToDepth",

@@ -1,4 +1,4 @@
-"""Neighbourhood machinery shared by the depth/normal layers.
+"""Neighborhood machinery shared by the depth/normal layers.
 
 Offsets are ``(du, dv)``: ``du`` along columns (x, right positive) and ``dv``
 along rows (y, down positive), matching the OpenCV camera frame.
@@ -23,7 +23,7 @@ DOWN_LEFT: Offset = (-1, 1)
 UP_RIGHT: Offset = (1, -1)
 UP_LEFT: Offset = (-1, -1)
 
-#: The 4 axis and the 4 diagonal neighbours, in the order of returned weights.
+#: The 4 axis and the 4 diagonal neighbors, in the order of returned weights.
 OFFSETS_4: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP)
 OFFSETS_8: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP, DOWN_RIGHT, DOWN_LEFT, UP_LEFT, UP_RIGHT)
 
@@ -78,7 +78,7 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
             c0, c1 = max(0, -du), wp - max(0, du)
             diff = (padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du] - padded[..., r0:r1, c0:c1]).abs()
             diff = diff.sum(dim=1, keepdim=True)
-            # Image pixel x sits at padded a = x + s; its -o neighbour's map is read at a - o.
+            # Image pixel x sits at padded a = x + s; its -o neighbor's map is read at a - o.
             out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
             opposite = (-o[0], -o[1])
             if opposite in offsets:
@@ -87,7 +87,7 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
 
 
 # Relative weights are floored at exp(-60) ~ 1e-26 of a pixel's largest: far below any
-# effect on a normalised sum, and it keeps exp() and later products out of subnormal
+# effect on a normalized sum, and it keeps exp() and later products out of subnormal
 # numbers, which on x86 CPUs are 15-35x slower than normal ones.
 _LOG_WEIGHT_FLOOR = -60.0
 
@@ -96,7 +96,7 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     """``exp(-alpha * (g - min_valid g))`` for valid candidates, 0 for the others.
 
     Subtracting the per-pixel minimum over valid candidates rescales a pixel's
-    weights by a common positive factor, which every caller normalises away, while
+    weights by a common positive factor, which every caller normalizes away, while
     keeping the largest weight at 1 so that large ``alpha`` cannot underflow all
     weights to zero. No gradient flows through the weights (they depend on the
     image guide only).

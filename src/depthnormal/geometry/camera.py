@@ -2,7 +2,7 @@ r"""Pinhole camera helpers: pixel rays, back-projection, projection, rescaling.
 
 Conventions (see the *Conventions* docs page): OpenCV camera frame (x right,
 y down, z forward), pixel ``(u, v)`` is column ``u`` and row ``v`` with its
-centre at integer coordinates, intrinsics
+center at integer coordinates, intrinsics
 ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` of shape ``(3, 3)`` or
 ``(B, 3, 3)``, and depth is the z coordinate (not the ray length).
 
@@ -56,7 +56,7 @@ def intrinsics_parameters(intrinsics: Tensor) -> tuple[Tensor, Tensor, Tensor, T
     return k[:, 0:1], k[:, 4:5], k[:, 2:3], k[:, 5:6]
 
 
-def _centred_coordinates(intrinsics: Tensor, height: int, width: int) -> tuple[Tensor, Tensor]:
+def _centered_coordinates(intrinsics: Tensor, height: int, width: int) -> tuple[Tensor, Tensor]:
     """``u - cx`` as ``(B, 1, 1, W)`` and ``v - cy`` as ``(B, 1, H, 1)``."""
     _, _, cx, cy = intrinsics_parameters(intrinsics)
     u = torch.arange(width, dtype=intrinsics.dtype, device=intrinsics.device)
@@ -67,7 +67,7 @@ def _centred_coordinates(intrinsics: Tensor, height: int, width: int) -> tuple[T
 def _rays(intrinsics: Tensor, height: int, width: int) -> Tensor:
     """Unchecked pixel rays ``(B, 3, H, W)`` with unit z."""
     fx, fy, _, _ = intrinsics_parameters(intrinsics)
-    du, dv = _centred_coordinates(intrinsics, height, width)
+    du, dv = _centered_coordinates(intrinsics, height, width)
     b = intrinsics.shape[0]
     x = (du / fx).expand(b, 1, height, width)
     y = (dv / fy).expand(b, 1, height, width)
@@ -175,7 +175,7 @@ def scale_intrinsics(intrinsics: Tensor, factor: float | tuple[float, float]) ->
     r"""Intrinsics of an image downsampled by ``factor`` (the one multi-scale rule).
 
     Resampling with ``align_corners=False`` (``F.interpolate``'s default for
-    ``bilinear``/``area``) maps the pixel centre ``u`` of the input to
+    ``bilinear``/``area``) maps the pixel center ``u`` of the input to
     ``(u + 0.5) / s - 0.5`` of the output, so
 
     .. math:: f' = f / s, \qquad c' = (c + 0.5) / s - 0.5 .

@@ -1,6 +1,6 @@
 r"""The normal-to-depth layer (Yang et al., AAAI 2018, Eq. 6).
 
-Each neighbour :math:`i` of pixel :math:`j` carries a local plane: through its
+Each neighbor :math:`i` of pixel :math:`j` carries a local plane: through its
 point :math:`\phi(i) = D_o(i)\, r(i)` with normal :math:`N(i)`. The ray
 :math:`r(j) = K^{-1}[u_j, v_j, 1]^T` meets that plane at depth
 
@@ -16,13 +16,13 @@ with edge weights :math:`w_{ij} = \exp(-\alpha\,\mathrm{mean}_c |I(i) - I(j)|)`,
     D_n(j) = \frac{\sum_{i \in \mathcal{N}(j)} v_{ij}\, w_{ij}\, D_e(j \mid i)}
                   {\sum_{i \in \mathcal{N}(j)} v_{ij}\, w_{ij}},
 
-over the 8 (or 4) neighbours :math:`\mathcal{N}(j)` at distance ``dilation``.
+over the 8 (or 4) neighbors :math:`\mathcal{N}(j)` at distance ``dilation``.
 
 **Validity** :math:`v_{ij}` (no sentinel fills, no NaN). A candidate counts only if
-the neighbour lies inside the image, the ray meets the plane well away from
+the neighbor lies inside the image, the ray meets the plane well away from
 parallel (:math:`|N(i) \cdot r(j)| > \epsilon`), and the depth ratio
 :math:`D_e(j \mid i) / D_o(i)` lies in ``[1 / max_ratio, max_ratio]`` -- which also
-requires the plane to be met in front of the camera. The weights renormalise over
+requires the plane to be met in front of the camera. The weights renormalize over
 the valid candidates; a pixel with none keeps its input depth :math:`D_o(j)`.
 The ratio is invariant to the sign of :math:`N`, so normals of either orientation
 describe the same plane; camera-facing normals (the library convention) are the
@@ -55,13 +55,13 @@ from depthnormal.geometry._stencil import (
     shift,
     shifted_exp_weights,
 )
-from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
-from depthnormal.geometry.normals import DEFAULT_ALPHA
+from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
+from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
 
-__all__ = ["NEIGHBOUR_OFFSETS", "NormalToDepth", "normal_to_depth"]
+__all__ = ["NEIGHBOR_OFFSETS", "NormalToDepth", "normal_to_depth"]
 
 #: ``(du, dv)`` offsets of the candidates, in the channel order of the returned weights.
-NEIGHBOUR_OFFSETS: dict[int, tuple[tuple[int, int], ...]] = {4: OFFSETS_4, 8: OFFSETS_8}
+NEIGHBOR_OFFSETS: dict[int, tuple[tuple[int, int], ...]] = {4: OFFSETS_4, 8: OFFSETS_8}
 
 
 def normal_to_depth(
@@ -71,14 +71,14 @@ def normal_to_depth(
     image: Tensor | None = None,
     *,
     alpha: float = DEFAULT_ALPHA,
-    neighbours: int = 8,
+    neighbors: int = 8,
     dilation: int = 1,
     max_ratio: float = 2.0,
     eps: float = 1e-3,
     detach_normals: bool = False,
     return_weights: bool = False,
 ) -> Tensor | tuple[Tensor, Tensor]:
-    r"""Depth regularised by the neighbours' local planes (paper Eq. 6).
+    r"""Depth regularized by the neighbors' local planes (paper Eq. 6).
 
     See the module documentation for the formula and the validity rules.
 
@@ -94,18 +94,18 @@ def normal_to_depth(
         intrinsics: pinhole ``(3, 3)`` or ``(B, 3, 3)``.
         image: optional guide ``(B, C, H, W)`` in ``[0, 1]`` for the edge weights.
         alpha: edge-weight sharpness; ``0`` (or no image) gives uniform weights.
-        neighbours: ``8`` or ``4`` candidates per pixel.
-        dilation: neighbour distance in pixels.
+        neighbors: ``8`` or ``4`` candidates per pixel.
+        dilation: neighbor distance in pixels.
         max_ratio: candidates whose depth ratio to their source lies outside
             ``[1 / max_ratio, max_ratio]`` are dropped (must be > 1).
         eps: candidates with :math:`|N(i) \cdot r(j)| \le \epsilon` are dropped.
         detach_normals: stop the gradient through ``normals``.
-        return_weights: also return the renormalised candidate weights.
+        return_weights: also return the renormalized candidate weights.
 
     Returns:
         Depth :math:`D_n` ``(B, 1, H, W)`` in the dtype of ``depth``; with
-        ``return_weights`` also the weights ``(B, K, H, W)`` (``K`` = ``neighbours``,
-        channels in the order of ``NEIGHBOUR_OFFSETS[K]``), which sum to 1 where a
+        ``return_weights`` also the weights ``(B, K, H, W)`` (``K`` = ``neighbors``,
+        channels in the order of ``NEIGHBOR_OFFSETS[K]``), which sum to 1 where a
         candidate was valid and are all zero where the pixel kept its input depth.
 
     Raises:
@@ -123,7 +123,7 @@ def normal_to_depth(
     depth = check_depth(depth)
     check_like(normals, "normals", depth, "depth", channels=3)
     check_positive_int(dilation, "dilation")
-    check_choice(neighbours, "neighbours", (4, 8))
+    check_choice(neighbors, "neighbors", (4, 8))
     alpha = check_alpha(alpha)
     if not (isinstance(max_ratio, (int, float)) and max_ratio > 1.0):
         raise ValueError(f"max_ratio must be a number > 1, got {max_ratio!r}")
@@ -142,15 +142,15 @@ def normal_to_depth(
     n = (normals.detach() if detach_normals else normals).to(dtype)
 
     fx, fy, _, _ = intrinsics_parameters(k)
-    u_c, v_c = _centred_coordinates(k, height, width)
+    u_c, v_c = _centered_coordinates(k, height, width)
     n_x, n_y, n_z = n[:, 0:1], n[:, 1:2], n[:, 2:3]
     # With r(j) = r(i) - (du / fx, dv / fy, 0) for j = i - (du, dv), the candidate's
     # denominator is N(i).r(i) - du * N_x(i) / fx - dv * N_y(i) / fy: three maps read
-    # at the neighbour, no per-candidate ray.
+    # at the neighbor, no per-candidate ray.
     slope_x = n_x / fx
     slope_y = n_y / fy
     facing = slope_x * u_c + slope_y * v_c + n_z  # N(i) . r(i)
-    offsets = NEIGHBOUR_OFFSETS[neighbours]
+    offsets = NEIGHBOR_OFFSETS[neighbors]
     lo, hi = 1.0 / float(max_ratio), float(max_ratio)
     candidates: list[Tensor] = []
     valid: list[Tensor] = []
@@ -181,8 +181,8 @@ def normal_to_depth(
     refined = torch.where(has_candidate, numerator / safe_total, d).to(depth.dtype)
     if not return_weights:
         return refined
-    normalised = torch.cat(weights, dim=1) / safe_total
-    return refined, normalised.to(depth.dtype)
+    normalized = torch.cat(weights, dim=1) / safe_total
+    return refined, normalized.to(depth.dtype)
 
 
 class NormalToDepth(nn.Module):
@@ -190,8 +190,8 @@ class NormalToDepth(nn.Module):
 
     Args:
         alpha: edge-weight sharpness.
-        neighbours: ``8`` or ``4``.
-        dilation: neighbour distance in pixels.
+        neighbors: ``8`` or ``4``.
+        dilation: neighbor distance in pixels.
         max_ratio: bound on a candidate's depth ratio to its source.
         eps: bound on :math:`|N(i) \cdot r(j)|`.
         detach_normals: stop the gradient through the normals.
@@ -212,7 +212,7 @@ class NormalToDepth(nn.Module):
     def __init__(
         self,
         alpha: float = DEFAULT_ALPHA,
-        neighbours: int = 8,
+        neighbors: int = 8,
         dilation: int = 1,
         max_ratio: float = 2.0,
         eps: float = 1e-3,
@@ -220,8 +220,8 @@ class NormalToDepth(nn.Module):
     ) -> None:
         super().__init__()
         self.alpha = check_alpha(alpha)
-        check_choice(neighbours, "neighbours", (4, 8))
-        self.neighbours = neighbours
+        check_choice(neighbors, "neighbors", (4, 8))
+        self.neighbors = neighbors
         self.dilation = check_positive_int(dilation, "dilation")
         self.max_ratio = max_ratio
         self.eps = eps
@@ -237,7 +237,7 @@ class NormalToDepth(nn.Module):
             intrinsics,
             image,
             alpha=self.alpha,
-            neighbours=self.neighbours,
+            neighbors=self.neighbors,
             dilation=self.dilation,
             max_ratio=self.max_ratio,
             eps=self.eps,
@@ -249,6 +249,6 @@ class NormalToDepth(nn.Module):
     def extra_repr(self) -> str:
         """The options, for ``repr``."""
         return (
-            f"alpha={self.alpha}, neighbours={self.neighbours}, dilation={self.dilation}, "
+            f"alpha={self.alpha}, neighbors={self.neighbors}, dilation={self.dilation}, "
             f"max_ratio={self.max_ratio}, eps={self.eps}, detach_normals={self.detach_normals}"
         )

@@ -7,7 +7,7 @@ weighted centroid :math:`\bar p` and covariance
 :math:`C = \sum_j w_j (p_j - \bar p)(p_j - \bar p)^T / \sum_j w_j`. The total
 least-squares plane normal is the eigenvector of :math:`C` of its smallest
 eigenvalue :math:`\lambda_0` -- the right singular vector of the smallest singular
-value of the centred, weighted point matrix, hence "SVD normals".
+value of the centered, weighted point matrix, hence "SVD normals".
 
 The smallest eigenvalue comes from :func:`torch.linalg.eigvalsh`, whose gradient
 :math:`\partial\lambda_0 = v_0^T\,\partial C\,v_0` is always defined. The
@@ -17,7 +17,7 @@ eigenvector is the largest cross product of two rows of :math:`C - \lambda_0 I`
 repeated *larger* eigenvalue (e.g. an isotropic window on a fronto-parallel
 plane), where ``eigh``'s backward divides by zero.
 
-The fit minimises *squared* residuals, so a far outlier (a point across a depth
+The fit minimizes *squared* residuals, so a far outlier (a point across a depth
 step) needs a much smaller weight to be ignored than in
 :func:`~depthnormal.geometry.depth_to_normal`, where weights scale the difference
 vectors linearly: near depth edges use a larger ``alpha`` here.
@@ -44,7 +44,7 @@ from depthnormal._checks import (
 )
 from depthnormal._dtype import working_dtype
 from depthnormal.geometry.camera import _rays
-from depthnormal.geometry.normals import DEFAULT_ALPHA
+from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
 
 __all__ = ["PlaneFitNormal", "plane_fit_normal"]
 
@@ -60,7 +60,7 @@ def _window(x: Tensor, kernel_size: int) -> Tensor:
 
 
 def _smallest_eigenvector(cov: Tensor) -> tuple[Tensor, Tensor]:
-    """Eigenvector (unnormalised) of the smallest eigenvalue of ``(..., 3, 3)``, and its norm."""
+    """Eigenvector (unnormalized) of the smallest eigenvalue of ``(..., 3, 3)``, and its norm."""
     lowest = torch.linalg.eigvalsh(cov)[..., 0]
     shifted = cov - lowest[..., None, None] * torch.eye(3, dtype=cov.dtype, device=cov.device)
     crosses = torch.stack(
@@ -125,22 +125,22 @@ def plane_fit_normal(
     dtype = working_dtype(depth.dtype)
     rays = _rays(k.to(dtype), height, width).expand(batch, 3, height, width)
     points = depth.to(dtype) * rays
-    centre = kernel_size * kernel_size // 2
+    center = kernel_size * kernel_size // 2
 
     window = _window(points, kernel_size)  # (B, 3, k*k, HW)
     present = _window(torch.ones_like(depth[:1], dtype=dtype), kernel_size)  # (1, 1, k*k, HW)
     weights = present
     if image is not None and alpha > 0:
         with torch.no_grad():
-            colours = _window(image.to(dtype), kernel_size)
-            dissimilarity = (colours - colours[:, :, centre : centre + 1]).abs().mean(dim=1, keepdim=True)
+            colors = _window(image.to(dtype), kernel_size)
+            dissimilarity = (colors - colors[:, :, center : center + 1]).abs().mean(dim=1, keepdim=True)
             weights = present * torch.exp(-alpha * dissimilarity)
     total = weights.sum(dim=2, keepdim=True)
     mean = (weights * window).sum(dim=2, keepdim=True) / total
-    centred = (window - mean) * weights.sqrt()
+    centered = (window - mean) * weights.sqrt()
     # (B, HW, 3, 3) weighted scatter; its scale does not change the eigenvector, and
     # dividing by the trace keeps the eigen-solve well scaled for any depth range.
-    cov = torch.einsum("bikn,bjkn->bnij", centred, centred)
+    cov = torch.einsum("bikn,bjkn->bnij", centered, centered)
     trace = cov.diagonal(dim1=-2, dim2=-1).sum(-1)
     cov = cov / trace.clamp_min(torch.finfo(dtype).tiny)[..., None, None]
 

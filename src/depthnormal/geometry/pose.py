@@ -2,7 +2,7 @@ r"""Rigid camera poses: 6-vectors to 4x4 transforms and back, inversion, checks.
 
 A pose is ``T_target_to_source`` ``(B, 4, 4)``: it maps points of the target
 camera frame into the source camera frame, :math:`X_s = R X_t + t`. Networks
-predict 6-vectors ``[tx, ty, tz, rx, ry, rz]``; the rotation parametrisation is
+predict 6-vectors ``[tx, ty, tz, rx, ry, rz]``; the rotation parametrization is
 always named:
 
 * ``"euler"``: :math:`R = R_x(r_x)\, R_y(r_y)\, R_z(r_z)` with right-handed
@@ -26,7 +26,7 @@ from torch import Tensor
 from depthnormal._checks import check_floating, check_tensor, values_checked
 
 __all__ = [
-    "RotationParametrisation",
+    "RotationParametrization",
     "check_rigid",
     "euler_to_rotation_matrix",
     "invert_pose",
@@ -35,11 +35,11 @@ __all__ = [
     "rotation_matrix_to_euler",
 ]
 
-RotationParametrisation = Literal["euler", "axis_angle"]
+RotationParametrization = Literal["euler", "axis_angle"]
 _PARAMETRISATIONS = ("euler", "axis_angle")
 
 
-def _check_parametrisation(rotation: str) -> None:
+def _check_parametrization(rotation: str) -> None:
     if rotation not in _PARAMETRISATIONS:
         raise ValueError(f"rotation must be one of {list(_PARAMETRISATIONS)}, got {rotation!r}")
 
@@ -106,7 +106,7 @@ def rotation_matrix_to_euler(rotation: Tensor) -> Tensor:
     return torch.stack([rx, ry, rz], dim=-1)
 
 
-def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrisation) -> Tensor:
+def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrization) -> Tensor:
     r"""``(B, 6)`` pose vectors ``[tx, ty, tz, rx, ry, rz]`` to ``(B, 4, 4)`` transforms.
 
     Args:
@@ -126,7 +126,7 @@ def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrisation) -> Tensor
     """
     vec = check_tensor(vec, "vec")
     check_floating(vec, "vec")
-    _check_parametrisation(rotation)
+    _check_parametrization(rotation)
     if vec.shape[-1:] != (6,):
         raise ValueError(f"vec must have shape (..., 6), got {tuple(vec.shape)}")
     t, r = vec[..., :3], vec[..., 3:]
@@ -137,7 +137,7 @@ def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrisation) -> Tensor
     return torch.cat([top, bottom], dim=-2)
 
 
-def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrisation) -> Tensor:
+def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrization) -> Tensor:
     """``(..., 4, 4)`` rigid transforms to ``(..., 6)`` vectors; inverse of :func:`pose_vec_to_matrix`.
 
     Args:
@@ -154,7 +154,7 @@ def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrisation) -> Ten
     """
     matrix = check_tensor(matrix, "matrix")
     check_floating(matrix, "matrix")
-    _check_parametrisation(rotation)
+    _check_parametrization(rotation)
     if matrix.shape[-2:] != (4, 4):
         raise ValueError(f"matrix must have shape (..., 4, 4), got {tuple(matrix.shape)}")
     R, t = matrix[..., :3, :3], matrix[..., :3, 3]

@@ -1,12 +1,12 @@
-r"""Inverse warping: synthesise the target view from a source view (paper Eq. 1).
+r"""Inverse warping: synthesize the target view from a source view (paper Eq. 1).
 
 For target pixel :math:`x_t` with depth :math:`D(x_t)`,
 
 .. math:: D(x_s)\, h(x_s) = K_s\, T_{t \to s}\, D(x_t)\, K_t^{-1} h(x_t),
 
 and the warped image is the source sampled bilinearly at :math:`x_s`. Sampling
-uses ``grid_sample(align_corners=True)`` with the normalisation
-:math:`x_n = 2u / (W_s - 1) - 1`, so a point that lands on a pixel centre reads that
+uses ``grid_sample(align_corners=True)`` with the normalization
+:math:`x_n = 2u / (W_s - 1) - 1`, so a point that lands on a pixel center reads that
 pixel exactly.
 """
 
@@ -33,7 +33,7 @@ __all__ = ["InverseWarp", "inverse_warp"]
 
 PaddingMode = Literal["zeros", "border", "reflection"]
 
-#: Overshoot (pixels) beyond the outermost pixel centres still counted as inside.
+#: Overshoot (pixels) beyond the outermost pixel centers still counted as inside.
 _BORDER_TOLERANCE = 1e-3
 
 
@@ -51,7 +51,7 @@ def inverse_warp(
 
     Conventions:
         ``pose`` is ``T_target_to_source`` (maps target-camera points into the
-        source camera). Pixel centres at integers, ``align_corners=True``
+        source camera). Pixel centers at integers, ``align_corners=True``
         sampling. Target pixels whose depth is not positive are allowed and
         simply invalid.
 
@@ -73,7 +73,7 @@ def inverse_warp(
         (:math:`z_s \le \epsilon`), or it projects outside the source image
         (:math:`u \notin [0, W_s - 1]` or :math:`v \notin [0, H_s - 1]`, with
         :math:`10^{-3}` pixel of tolerance so that rounding never drops a point that
-        lands on a border pixel centre; such points sample the border).
+        lands on a border pixel center; such points sample the border).
 
     Raises:
         ValueError: on mis-shaped, non-finite or non-rigid inputs, mismatched batch
@@ -121,7 +121,7 @@ def inverse_warp(
     fx, fy, cx, cy = intrinsics_parameters(k_s.to(dtype))
     u = fx * moved[:, 0:1] / z_safe + cx
     v = fy * moved[:, 1:2] / z_safe + cy
-    # Points that land on the border pixel centres must not be lost to rounding: accept
+    # Points that land on the border pixel centers must not be lost to rounding: accept
     # _BORDER_TOLERANCE pixels of overshoot and sample those at the border itself.
     tol = _BORDER_TOLERANCE
     inside = (u >= -tol) & (u <= w_s - 1 + tol) & (v >= -tol) & (v <= h_s - 1 + tol)

@@ -1,4 +1,4 @@
-r"""Explainability-mask regulariser (paper Eq. 3, :math:`\mathcal{L}_m`).
+r"""Explainability-mask regularizer (paper Eq. 3, :math:`\mathcal{L}_m`).
 
 .. math:: \mathcal{L}_m = -\sum_s \sum_x \log P(M_s(x) = 1)
 

@@ -26,7 +26,7 @@ def gradient_matching_loss(
     valid: Tensor | None = None,
     reduction: Reduction = "mean",
 ) -> Tensor:
-    r"""L1 distance between the image gradients of a synthesised and a target image.
+    r"""L1 distance between the image gradients of a synthesized and a target image.
 
     Args:
         prediction: warped source :math:`\hat I_s` ``(B, C, H, W)``.

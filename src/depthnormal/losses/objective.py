@@ -7,7 +7,7 @@ resolution) and source view :math:`s`:
   :math:`\mathcal{L}_o = \sum_l \{\mathcal{L}_{vs}(D_l) + \lambda_s \mathcal{L}_s(D_l, 2)
   + \lambda_m \mathcal{L}_m(M_l)\}`.
 * Eq. 9, the full objective: the normals :math:`N_l = \mathrm{d2n}(D_l)` and the
-  regularised depth :math:`D_{nl} = \mathrm{n2d}(D_l, N_l)` replace :math:`D_l` in
+  regularized depth :math:`D_{nl} = \mathrm{n2d}(D_l, N_l)` replace :math:`D_l` in
   :math:`\mathcal{L}_o` (warping and smoothness), and
   :math:`\sum_l \{\lambda_g \mathcal{L}_g(D_{nl}) + \lambda_n \mathcal{L}_s(N_l, 1)\}` is
   added.
@@ -45,8 +45,8 @@ from torch import Tensor, nn
 
 from depthnormal._checks import check_alpha, check_map, check_tensor
 from depthnormal.geometry.camera import scale_intrinsics
+from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.normal_to_depth import normal_to_depth
-from depthnormal.geometry.normals import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.warp import inverse_warp
 from depthnormal.losses.explainability import explainability_loss
 from depthnormal.losses.gradient import gradient_matching_loss
@@ -75,9 +75,9 @@ class ObjectiveConfig:
         gradient_weight: :math:`\lambda_g`; None means :math:`\lambda_s` (paper).
         smoothness_order: order of the depth smoothness (paper: 2).
         smooth_disparity: smooth :math:`1 / D` rather than :math:`D`.
-        normalise_smoothness: divide the smoothed map by its per-image mean first, so
+        normalize_smoothness: divide the smoothed map by its per-image mean first, so
             that the smoothness term cannot be lowered by shrinking the whole map (the
-            mean-normalised disparity of Wang et al., 2018 / monodepth2; an extension,
+            mean-normalized disparity of Wang et al., 2018 / monodepth2; an extension,
             off in the paper's configuration).
         scale_decay: divide :math:`\lambda_s` by :math:`2^l` at scale :math:`l`.
         ssim_weight: SSIM share of the photometric term (0: the paper's L1).
@@ -89,7 +89,7 @@ class ObjectiveConfig:
             poses, a constant depth then scores lower than the true depth
             (``benchmarks`` / tests measure it), while with the mask the true depth is
             the clear minimum.
-        neighbours: 8 or 4, for both layers.
+        neighbors: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
     """
 
@@ -103,11 +103,11 @@ class ObjectiveConfig:
     gradient_weight: float | None = None
     smoothness_order: int = 2
     smooth_disparity: bool = True
-    normalise_smoothness: bool = False
+    normalize_smoothness: bool = False
     scale_decay: bool = True
     ssim_weight: float = 0.0
     mask_invalid: bool = True
-    neighbours: int = 8
+    neighbors: int = 8
     max_ratio: float = 2.0
 
     def __post_init__(self) -> None:
@@ -120,8 +120,8 @@ class ObjectiveConfig:
             raise ValueError(f"gradient_weight must be >= 0 or None, got {self.gradient_weight}")
         if self.smoothness_order not in (1, 2):
             raise ValueError(f"smoothness_order must be 1 or 2, got {self.smoothness_order}")
-        if self.neighbours not in (4, 8):
-            raise ValueError(f"neighbours must be 4 or 8, got {self.neighbours}")
+        if self.neighbors not in (4, 8):
+            raise ValueError(f"neighbors must be 4 or 8, got {self.neighbors}")
 
     @property
     def lambda_g(self) -> float:
@@ -151,7 +151,7 @@ class ObjectiveConfig:
             return self
         unused = (
             "layer_alpha",
-            "neighbours",
+            "neighbors",
             "max_ratio",
             "normal_smoothness",
             "normal_weight",
@@ -239,14 +239,14 @@ class DepthNormalLoss(nn.Module):
             image = _resize(target, size)
             k = scale_intrinsics(intrinsics, (h / size[0], w / size[1]))
             if cfg.depth_normal:
-                normals = depth_to_normal(depth, k, image, alpha=cfg.layer_alpha, neighbours=cfg.neighbours)
+                normals = depth_to_normal(depth, k, image, alpha=cfg.layer_alpha, neighbors=cfg.neighbors)
                 warp_depth = normal_to_depth(
                     depth,
                     normals,
                     k,
                     image,
                     alpha=cfg.layer_alpha,
-                    neighbours=cfg.neighbours,
+                    neighbors=cfg.neighbors,
                     max_ratio=cfg.max_ratio,
                 )
             else:
@@ -279,7 +279,7 @@ class DepthNormalLoss(nn.Module):
                     )
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
-            if cfg.normalise_smoothness:
+            if cfg.normalize_smoothness:
                 smoothed = smoothed / smoothed.mean(dim=(1, 2, 3), keepdim=True)
             terms["smoothness"] = terms["smoothness"] + (cfg.smoothness_weight / decay) * smoothness_loss(
                 smoothed, image, order=cfg.smoothness_order, alpha=cfg.smoothness_alpha

@@ -25,7 +25,7 @@ def photometric_error(prediction: Tensor, target: Tensor, *, ssim_weight: float 
     """Per-pixel photometric error ``(B, 1, H, W)``: channel-mean L1, optionally mixed with SSIM.
 
     Args:
-        prediction: synthesised image ``(B, C, H, W)`` in ``[0, 1]``.
+        prediction: synthesized image ``(B, C, H, W)`` in ``[0, 1]``.
         target: target image of the same shape.
         ssim_weight: weight ``w`` in ``[0, 1]`` of the SSIM term.
 
@@ -57,7 +57,7 @@ def photometric_loss(
     ssim_weight: float = 0.0,
     reduction: Reduction = "mean",
 ) -> Tensor:
-    r"""Masked photometric loss between a synthesised and a target image (Eq. 2).
+    r"""Masked photometric loss between a synthesized and a target image (Eq. 2).
 
     Args:
         prediction: warped source :math:`\hat I_s` ``(B, C, H, W)``, images in ``[0, 1]``.

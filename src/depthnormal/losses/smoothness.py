@@ -74,7 +74,7 @@ def smoothness_loss(
         reduction: ``"mean"`` (sum over x and y of the mean over that direction's
             differences), ``"sum"``, or ``"none"``: a ``(B, 1, H, W)`` map holding, at
             each pixel, the penalties of the differences that start (order 1) or are
-            centred (order 2) there.
+            centered (order 2) there.
 
     Returns:
         The loss; ``"none"`` gives the per-pixel map.
@@ -105,7 +105,7 @@ def smoothness_loss(
         return terms[0].mean() + terms[1].mean()
     if reduction == "sum":
         return terms[0].sum() + terms[1].sum()
-    # Place each difference at the pixel where it starts (order 1) or its centre (order 2).
+    # Place each difference at the pixel where it starts (order 1) or its center (order 2).
     lead = 0 if order == 1 else 1
     x_map = F.pad(terms[0], (lead, order - lead, 0, 0))
     y_map = F.pad(terms[1], (0, 0, lead, order - lead))

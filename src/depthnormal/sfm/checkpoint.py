@@ -1,7 +1,7 @@
 """Checkpoints that hold a run's whole state, written atomically.
 
 A checkpoint is a dict saved with :func:`torch.save`: the models' and the
-optimiser's state dicts, the step, the random-number-generator states (torch,
+optimizer's state dicts, the step, the random-number-generator states (torch,
 NumPy, Python) and the run's configuration. :func:`save_checkpoint` writes to a
 temporary file in the same directory, flushes it to disk and renames it over the
 target (:func:`os.replace` is atomic on POSIX and Windows), so an interrupted

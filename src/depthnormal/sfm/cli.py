@@ -53,7 +53,7 @@ def _non_negative_int(text: str) -> int:
 
 
 def _add_render(subparsers: argparse._SubParsersAction) -> None:
-    from depthnormal.sfm.data.scenes import FAMILIES
+    from depthnormal.synthetic.scenes import FAMILIES
 
     p = subparsers.add_parser(
         "render",
@@ -70,13 +70,13 @@ def _add_render(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_render(args: argparse.Namespace) -> int:
-    from depthnormal.sfm.data.synthetic import render_sequence
+    from depthnormal.synthetic.render import render_sequence
     from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
 
     seq = render_sequence(args.family, args.seed, args.frames, args.height, args.width)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    # One colour scale of inverse depth for the whole sequence.
+    # One color scale of inverse depth for the whole sequence.
     inverse = 1.0 / seq.depth
     lo, hi = (float(torch.quantile(inverse.flatten().double(), q)) for q in (0.02, 0.98))
     tiles = []

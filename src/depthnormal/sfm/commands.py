@@ -41,9 +41,12 @@ def _add_dataclass_options(
         default_text = shown.get(f.name, f.default if f.default is not dataclasses.MISSING else None)
         if kind is bool:
             parser.add_argument(
-                _flag(f.name), dest=dest, action=argparse.BooleanOptionalAction, default=None,
+                _flag(f.name),
+                dest=dest,
+                action=argparse.BooleanOptionalAction,
+                default=None,
                 help=f"(default: {default_text})",
-            )  # fmt: skip
+            )
             continue
         args = typing.get_args(kind)
         base = next((a for a in args if a is not type(None)), kind) if args else kind
@@ -163,7 +166,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"batch_size": args.batch_size}
     info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": state["step"], "data": args.data}
     if args.data == "synthetic":
-        from depthnormal.sfm.data.datasets import SyntheticEvaluation
+        from depthnormal.synthetic.datasets import SyntheticEvaluation
 
         dataset = SyntheticEvaluation(args.scenes, 1, *size, families=config.families, base_seed=config.seed)
         info.update(scenes=args.scenes, family=config.family, size=f"{size[0]}x{size[1]}")

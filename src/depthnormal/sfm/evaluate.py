@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
 
-from depthnormal.geometry.normals import depth_to_normal
+from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
 from depthnormal.sfm.models import disparity_to_depth
@@ -157,11 +157,19 @@ def metrics_table(rows: dict[str, dict[str, float]]) -> str:
         | a | 0.1000 | 0.9000 |
     """
     labels = {
-        "abs_rel": "Abs Rel", "sq_rel": "Sq Rel", "rmse": "RMSE", "rmse_log": "RMSE log",
-        "a1": "δ<1.25", "a2": "δ<1.25²", "a3": "δ<1.25³",
-        "normal_mean": "normal mean°", "normal_median": "normal median°",
-        "normal_within_11.25": "<11.25°", "normal_within_22.5": "<22.5°", "normal_within_30": "<30°",
-    }  # fmt: skip
+        "abs_rel": "Abs Rel",
+        "sq_rel": "Sq Rel",
+        "rmse": "RMSE",
+        "rmse_log": "RMSE log",
+        "a1": "δ<1.25",
+        "a2": "δ<1.25²",
+        "a3": "δ<1.25³",
+        "normal_mean": "normal mean°",
+        "normal_median": "normal median°",
+        "normal_within_11.25": "<11.25°",
+        "normal_within_22.5": "<22.5°",
+        "normal_within_30": "<30°",
+    }
     keys = [k for k in labels if any(k in r for r in rows.values())]
     lines = ["| method | " + " | ".join(labels[k] for k in keys) + " |", "| --- |" + " --- |" * len(keys)]
     for name, metrics in rows.items():

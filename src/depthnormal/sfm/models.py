@@ -12,12 +12,12 @@ Both follow SfMLearner (Zhou et al., 2017), which the paper adopts unchanged:
   seven stride-2 convolutions (16 to 256 channels), a 1x1 convolution to
   ``6 * S`` values averaged over the image and scaled by 0.01 (the pose
   6-vectors ``[tx, ty, tz, rx, ry, rz]``, read with the ``"euler"``
-  parametrisation), and a decoder of transposed convolutions giving one
+  parametrization), and a decoder of transposed convolutions giving one
   explainability logit per source view at four scales.
 
 Both networks map their input images from ``[0, 1]`` to ``[-1, 1]`` first, as
 SfMLearner's preprocessing does. All convolutions but the prediction layers are
-followed by ReLU; no batch normalisation (the paper found none helpful). Weights are Xavier-initialised with
+followed by ReLU; no batch normalization (the paper found none helpful). Weights are Xavier-initialized with
 zero biases, as in SfMLearner. ``width`` multiplies every channel count, for
 small CPU runs; at ``width=1`` the two networks have the parameter counts given
 by :func:`count_parameters` (the paper quotes 34 million in total).

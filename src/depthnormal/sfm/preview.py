@@ -8,7 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from depthnormal.geometry.normals import depth_to_normal
+from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
 
 __all__ = ["training_preview"]

@@ -11,10 +11,10 @@ code (the paper's :math:`2 \times 10^{-3}` is likely another typo).
 :class:`TrainConfig` defaults and the main job's) trains width-0.25 networks at
 64×208 on the synthetic street scenes in about ten minutes on a 2-core CPU; to
 learn anything in so few steps it uses learning rate :math:`10^{-3}`, an SSIM +
-L1 photometric term (SSIM share 0.85), the paper's regularisers scaled by
+L1 photometric term (SSIM share 0.85), the paper's regularizers scaled by
 1/50 with their ratios kept (:math:`\lambda_s = 0.01`, :math:`\lambda_n = 0.02`,
-:math:`\lambda_g = \lambda_s`), and depth normalised by its mean
-(``normalise_depth``). With the paper's weights the disparity
+:math:`\lambda_g = \lambda_s`), and depth normalized by its mean
+(``normalize_depth``). With the paper's weights the disparity
 smoothness saturates the disparity sigmoid within a few hundred steps (depth
 pinned at its floor, no better than a constant), and :math:`\lambda_n = 1`
 flattens the normals at the start of stage 2 at the cost of the depth (measured;
@@ -27,7 +27,7 @@ Everything a run needs is in :class:`TrainConfig`, saved as ``config.json`` in t
 run directory. The run writes ``train.csv`` (every step's loss terms),
 ``val.csv`` (validation depth and normal metrics), preview PNGs, TensorBoard
 events when ``tensorboard`` is installed, and ``checkpoint.pt`` (models,
-optimiser, step, RNG states, configuration; written atomically).
+optimizer, step, RNG states, configuration; written atomically).
 
 **Exact resumption.** The batch of every step is a pure function of the seed and
 the step (:class:`StepBatchSampler`), and a checkpoint holds every other state,
@@ -91,7 +91,7 @@ RECIPES: dict[str, dict[str, Any]] = {
         "width": 416,
         "net_width": 1.0,
         "learning_rate": 2e-4,
-        "normalise_depth": False,
+        "normalize_depth": False,
         "stage1_steps": 50_000,
         "stage2_steps": 10_000,
         "objective": {},
@@ -125,19 +125,19 @@ class TrainConfig:
         val_sequences: held-out synthetic sequences used for validation.
         frames_per_sequence: frames per synthetic sequence.
         sequence_length: frames per snippet (odd; the middle one is the target).
-        frame_stride: frames between neighbouring frames of a synthetic snippet
-            (see :class:`~depthnormal.sfm.data.SyntheticSnippets`).
+        frame_stride: frames between neighboring frames of a synthetic snippet
+            (see :class:`~depthnormal.synthetic.SyntheticSnippets`).
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
         explainability: predict explainability masks.
-        normalise_depth: divide each predicted depth map by its mean before the
+        normalize_depth: divide each predicted depth map by its mean before the
             objective (Wang et al., CVPR 2018). Monocular depth and translation share
             one unknown scale; without this, the photometric loss can shrink every
             depth faster than the translation grows, until DispNet's sigmoid
             saturates at the 0.1 floor and learning stops (measured in the *Training
             on the synthetic scenes* tutorial).
-            Normalised, the global scale is a direction the loss cannot see, and the
+            Normalized, the global scale is a direction the loss cannot see, and the
             translation carries it. Evaluation median-scales, so it is unaffected.
             On in the ``"quick"`` recipe; off in ``"paper"`` (SfMLearner has none).
         translation_scale: factor on PoseExpNet's translation outputs (the paper's
@@ -150,7 +150,7 @@ class TrainConfig:
         warmup_steps: steps over which the learning rate rises linearly from
             ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none; Goyal et
             al., 2017). It does not prevent the depth collapse that
-            ``normalise_depth`` prevents (measured in the *Training on the synthetic
+            ``normalize_depth`` prevents (measured in the *Training on the synthetic
             scenes* tutorial).
         max_grad_norm: clip the global gradient norm of both networks to this
             value before each step (None: no clipping).
@@ -184,7 +184,7 @@ class TrainConfig:
     width: int = 208
     net_width: float = 0.25
     explainability: bool = True
-    normalise_depth: bool = True
+    normalize_depth: bool = True
     translation_scale: float = 0.01
     batch_size: int = 4
     learning_rate: float = 1e-3
@@ -390,7 +390,7 @@ def _distributed() -> tuple[int, int]:
 
 
 def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
-    """The two networks of a run, initialised from ``config.seed``."""
+    """The two networks of a run, initialized from ``config.seed``."""
     torch.manual_seed(config.seed)
     disp = DispNet(width=config.net_width)
     pose = PoseExpNet(
@@ -405,7 +405,7 @@ def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
 def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
     """Training snippets and validation set (with ground truth) of a run."""
     if config.data == "synthetic":
-        from depthnormal.sfm.data.datasets import SyntheticEvaluation, SyntheticSnippets
+        from depthnormal.synthetic.datasets import SyntheticEvaluation, SyntheticSnippets
 
         families = config.families
         train_set = SyntheticSnippets(
@@ -449,18 +449,18 @@ def training_step(
     objective: DepthNormalLoss,
     batch: dict[str, Tensor],
     *,
-    normalise_depth: bool = False,
+    normalize_depth: bool = False,
 ) -> tuple[Tensor, dict[str, Tensor], dict[str, Any]]:
     """One forward pass of both networks and the objective.
 
-    ``normalise_depth`` divides each depth map by its per-image mean first (see
+    ``normalize_depth`` divides each depth map by its per-image mean first (see
     :class:`TrainConfig`). Returns the total loss, its named terms, and the
     predictions (for previews).
     """
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
     disparities = disp_net(target)
     depths = [disparity_to_depth(d) for d in disparities]
-    if normalise_depth:
+    if normalize_depth:
         depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
     pose_vec, logits = pose_net(target, sources)
     poses = pose_vec_to_matrix(pose_vec, "euler")
@@ -509,8 +509,8 @@ def train(
         datasets: ``(train_set, val_set)`` to use instead of :func:`build_datasets`
             of ``config``: your own data, or sets shared by several runs. Training
             items need the ``target``, ``sources`` and ``intrinsics`` keys of
-            :class:`~depthnormal.sfm.data.SyntheticSnippets` items, validation items
-            the keys of :class:`~depthnormal.sfm.data.SyntheticEvaluation` items;
+            :class:`~depthnormal.synthetic.SyntheticSnippets` items, validation items
+            the keys of :class:`~depthnormal.synthetic.SyntheticEvaluation` items;
             ``val_set`` may be None.
 
     Returns:
@@ -534,7 +534,7 @@ def train(
     disp_net.to(device)
     pose_net.to(device)
     params = [*disp_net.parameters(), *pose_net.parameters()]
-    optimiser = torch.optim.Adam(
+    optimizer = torch.optim.Adam(
         params, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
     )
     step = 0
@@ -543,7 +543,7 @@ def train(
         _check_resumable(state.get("config", {}), config, int(state["step"]))
         disp_net.load_state_dict(state["disp_net"])
         pose_net.load_state_dict(state["pose_net"])
-        optimiser.load_state_dict(state["optimiser"])
+        optimizer.load_state_dict(state["optimizer"])
         restore_rng_state(state["rng"])
         step = int(state["step"])
     if world > 1:
@@ -574,16 +574,16 @@ def train(
         disp_net.train()
         pose_net.train()
         total, terms, predictions = training_step(
-            disp_net, pose_net, objectives[stage], batch, normalise_depth=config.normalise_depth
+            disp_net, pose_net, objectives[stage], batch, normalize_depth=config.normalize_depth
         )
         _check_finite(step, total, terms)
-        optimiser.zero_grad(set_to_none=True)
+        optimizer.zero_grad(set_to_none=True)
         total.backward()
         if config.max_grad_norm is not None:
             torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
-        for group in optimiser.param_groups:  # a function of the step alone, so resuming is exact
+        for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
             group["lr"] = learning_rate_at(config, step)
-        optimiser.step()
+        optimizer.step()
         step += 1
         losses.append(total.item())
         last_preview = (batch, predictions)
@@ -605,7 +605,7 @@ def train(
             if (config.preview_every and step % config.preview_every == 0) or finished or over_budget:
                 _write_preview(out / f"preview_{step:06d}.png", *last_preview)
             if (config.checkpoint_every and step % config.checkpoint_every == 0) or finished or over_budget:
-                _save(out / "checkpoint.pt", _unwrap(disp_net), _unwrap(pose_net), optimiser, step, config)
+                _save(out / "checkpoint.pt", _unwrap(disp_net), _unwrap(pose_net), optimizer, step, config)
         if over_budget and not finished:
             stopped_early = True
             break
@@ -627,14 +627,30 @@ def train(
 
 
 # Fields that may differ between a run and its resumption.
-_RESUME_FREE = {"out_dir", "log_every", "val_every", "val_batches", "preview_every", "checkpoint_every",
-                "max_minutes", "num_workers", "device", "stage2_steps", "stage1_steps"}  # fmt: skip
+_RESUME_FREE = {
+    "out_dir",
+    "log_every",
+    "val_every",
+    "val_batches",
+    "preview_every",
+    "checkpoint_every",
+    "max_minutes",
+    "num_workers",
+    "device",
+    "stage2_steps",
+    "stage1_steps",
+}
 
 
-# Fields added after checkpoints were first written, with the behaviour runs had before
+# Fields added after checkpoints were first written, with the behavior runs had before
 # them: a checkpoint's config.json without one of these keys was trained with this value.
-_BEFORE_FIELD: dict[str, Any] = {"frame_stride": 1, "normalise_depth": False, "translation_scale": 0.01,
-                                 "warmup_steps": 0, "max_grad_norm": None}  # fmt: skip
+_BEFORE_FIELD: dict[str, Any] = {
+    "frame_stride": 1,
+    "normalize_depth": False,
+    "translation_scale": 0.01,
+    "warmup_steps": 0,
+    "max_grad_norm": None,
+}
 
 
 def _check_resumable(saved: dict[str, Any], config: TrainConfig, step: int) -> None:
@@ -657,8 +673,14 @@ def _check_resumable(saved: dict[str, Any], config: TrainConfig, step: int) -> N
         raise ValueError(f"the checkpoint was written with a different configuration: {different}")
 
 
-def _save(path: Path, disp_net: nn.Module, pose_net: nn.Module, optimiser: torch.optim.Optimizer, step: int,
-          config: TrainConfig) -> None:  # fmt: skip
+def _save(
+    path: Path,
+    disp_net: nn.Module,
+    pose_net: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    step: int,
+    config: TrainConfig,
+) -> None:
     save_checkpoint(
         path,
         {
@@ -666,7 +688,7 @@ def _save(path: Path, disp_net: nn.Module, pose_net: nn.Module, optimiser: torch
             "step": step,
             "disp_net": disp_net.state_dict(),
             "pose_net": pose_net.state_dict(),
-            "optimiser": optimiser.state_dict(),
+            "optimizer": optimizer.state_dict(),
             "rng": capture_rng_state(),
             "config": dataclasses.asdict(config),
         },

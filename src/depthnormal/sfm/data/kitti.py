@@ -14,7 +14,7 @@ preparer also writes the Velodyne ground truth at the output size
 SfMLearner. A target frame whose vehicle speed (from ``oxts``: forward and lateral
 velocity) is below ``min_speed`` counts as static and is left out too (the paper
 follows Zhou et al. in excluding static frames; they used optical flow, we use the
-recorded speed, which needs no extra model). Both colour cameras are used,
+recorded speed, which needs no extra model). Both color cameras are used,
 independently, as in the paper.
 
 **Resizing.** Frames are resized with bilinear anti-aliased interpolation with
@@ -25,11 +25,11 @@ independently, as in the paper.
 (2014), given as a file list (SfMLearner's ``test_files_eigen.txt`` format, one
 ``<date>/<drive>/image_02/data/<frame>.png`` per line, or ``<date>/<drive> <frame>``).
 Ground-truth depth is the Velodyne scan projected into the image
-(:func:`~depthnormal.sfm.data.kitti_calib.project_velodyne`), ground-truth normals
+(:func:`~depthnormal.formats.kitti.project_velodyne`), ground-truth normals
 come from the depth-to-normal layer on the inpainted ground truth, as the paper
 does (our inpainting is :func:`~depthnormal.inpaint.inpaint_depth`, an
 image-guided smooth fill of inverse depth in the spirit of the NYUv2 toolbox's
-colourisation fill that the paper used), and
+colorization fill that the paper used), and
 both are evaluated only where a laser point landed.
 """
 
@@ -48,15 +48,15 @@ import torch.nn.functional as F
 from torch import Tensor
 from torch.utils.data import Dataset
 
-from depthnormal.geometry.camera import scale_intrinsics
-from depthnormal.geometry.normals import depth_to_normal
-from depthnormal.inpaint import inpaint_depth
-from depthnormal.sfm.data.kitti_calib import (
+from depthnormal.formats.kitti import (
     project_velodyne,
     read_kitti_calibration,
     read_velodyne,
     velodyne_to_image,
 )
+from depthnormal.geometry.camera import scale_intrinsics
+from depthnormal.geometry.depth_to_normal import depth_to_normal
+from depthnormal.inpaint import inpaint_depth
 
 __all__ = [
     "EIGEN_TEST_SCENES",
@@ -204,7 +204,7 @@ def prepare_kitti(
         height: output frame height.
         width: output frame width.
         sequence_length: frames per snippet (odd).
-        cameras: colour cameras to use (2 left, 3 right).
+        cameras: color cameras to use (2 left, 3 right).
         min_speed: target frames slower than this (m/s) are static and left out.
         val_fraction: share of snippets (by a hash of drive and frame) for ``val.txt``.
         seed: seed of that split.
@@ -421,7 +421,7 @@ class KittiEigenTest(Dataset):
         raw_dir: root of the KITTI raw data.
         file_list: path of the list of test images (see the module notes), or the
             lines themselves.
-        camera: colour camera of the images (2).
+        camera: color camera of the images (2).
 
     Item: ``image`` ``(3, H, W)`` at the original resolution, ``depth`` ``(1, H, W)``
     (0 where no laser point landed), ``valid`` ``(1, H, W)``, ``normals``

@@ -22,7 +22,7 @@ def scene():
     )
     target, depth = textured_plane_view(torch.eye(4, dtype=torch.float64), K, H, W)
     sources = torch.stack([textured_plane_view(p, K, H, W)[0] for p in poses], dim=1)
-    # Three colour channels with different mixes of the texture.
+    # Three color channels with different mixes of the texture.
     target = torch.cat([target, 1 - target, 0.5 * target + 0.25], dim=1)
     sources = torch.cat([sources, 1 - sources, 0.5 * sources + 0.25], dim=2)
     return target, sources, depth, poses[None]
@@ -93,21 +93,21 @@ def test_true_depth_beats_a_wrong_depth():
 
 
 @pytest.mark.parametrize("depth_normal", [True, False])
-def test_optimising_a_free_depth_map_lowers_the_loss(depth_normal):
+def test_optimizing_a_free_depth_map_lowers_the_loss(depth_normal):
     # Start 22 % too far, with per-pixel noise so that no term starts at its minimum.
     target, sources, depth, poses = scene()
     g = torch.Generator().manual_seed(0)
     init = float(depth.mean().log()) + 0.2 + 0.03 * torch.randn(depth.shape, generator=g, dtype=torch.float64)
     log_depth = init.clone().requires_grad_(True)
     loss_fn = DepthNormalLoss(ObjectiveConfig(depth_normal=depth_normal))
-    optimiser = torch.optim.Adam([log_depth], lr=0.01)
+    optimizer = torch.optim.Adam([log_depth], lr=0.01)
     history = []
     for _ in range(30):
-        optimiser.zero_grad()
+        optimizer.zero_grad()
         total, terms = loss_fn(target, sources, pyramid(log_depth.exp()), poses, K)
         total.backward()
         assert bool(torch.isfinite(log_depth.grad).all())
-        optimiser.step()
+        optimizer.step()
         history.append((total.item(), terms["photometric"].item()))
     assert history[-1][0] < 0.7 * history[0][0]
     assert history[-1][1] < history[0][1]
@@ -174,18 +174,18 @@ def test_bad_config(kwargs, name):
         ObjectiveConfig(**kwargs)
 
 
-def test_normalised_smoothness_ignores_the_scale_of_the_map():
+def test_normalized_smoothness_ignores_the_scale_of_the_map():
     # Disparity smoothness of order 2 is linear in the disparity, so without the
-    # normalisation doubling the depth halves the term; with it, the term is unchanged.
+    # normalization doubling the depth halves the term; with it, the term is unchanged.
     target, sources, depth, poses = scene()
     g = torch.Generator().manual_seed(1)
     bumpy = depth * (1 + 0.1 * torch.rand(depth.shape, generator=g, dtype=torch.float64))
-    for normalise, expected_ratio in ((False, 0.5), (True, 1.0)):
-        loss = DepthNormalLoss(ObjectiveConfig(depth_normal=False, normalise_smoothness=normalise))
+    for normalize, expected_ratio in ((False, 0.5), (True, 1.0)):
+        loss = DepthNormalLoss(ObjectiveConfig(depth_normal=False, normalize_smoothness=normalize))
         _, near = loss(target, sources, pyramid(bumpy), poses, K)
         _, far = loss(target, sources, pyramid(2 * bumpy), poses, K)
         ratio = far["smoothness"] / near["smoothness"]
-        assert torch.isclose(ratio, torch.tensor(expected_ratio, dtype=torch.float64), rtol=1e-9), normalise
+        assert torch.isclose(ratio, torch.tensor(expected_ratio, dtype=torch.float64), rtol=1e-9), normalize
 
 
 def test_mask_invalid_averages_over_the_warp_valid_pixels_only():

@@ -36,10 +36,10 @@ def tiny(tmp_path: Path, **changes) -> TrainConfig:
 
 def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tmp_path):
     # The loss first rises for a few steps (near-identity warps sample every source at
-    # pixel centres, kinks of the bilinear interpolant, so first steps overshoot), then falls.
-    # Un-normalised depth: at this tiny size its loss falls faster in 60 steps (1.12 -> 0.92 against
-    # 1.10 -> 1.04 normalised, mostly the explainability term); the loop is what is tested here.
-    config = tiny(tmp_path, stage1_steps=60, stage2_steps=10, train_sequences=1, normalise_depth=False)
+    # pixel centers, kinks of the bilinear interpolant, so first steps overshoot), then falls.
+    # Un-normalized depth: at this tiny size its loss falls faster in 60 steps (1.12 -> 0.92 against
+    # 1.10 -> 1.04 normalized, mostly the explainability term); the loop is what is tested here.
+    config = tiny(tmp_path, stage1_steps=60, stage2_steps=10, train_sequences=1, normalize_depth=False)
     result = train(config, progress=False)
     assert result.steps == 70
     first, last = sum(result.losses[:5]) / 5, sum(result.losses[55:60]) / 5  # both in stage 1
@@ -80,15 +80,15 @@ def test_resume_refuses_a_different_configuration(tmp_path):
         train(tiny(tmp_path, net_width=0.25), resume=first.checkpoint, progress=False)
 
 
-def test_checkpoints_from_before_the_newer_fields_resume_with_their_behaviour(tmp_path):
-    first = train(tiny(tmp_path, stage1_steps=2, stage2_steps=0, normalise_depth=False), progress=False)
+def test_checkpoints_from_before_the_newer_fields_resume_with_their_behavior(tmp_path):
+    first = train(tiny(tmp_path, stage1_steps=2, stage2_steps=0, normalize_depth=False), progress=False)
     state = load_checkpoint(first.checkpoint)
-    for key in ("frame_stride", "normalise_depth", "warmup_steps", "max_grad_norm"):
+    for key in ("frame_stride", "normalize_depth", "warmup_steps", "max_grad_norm"):
         del state["config"][key]  # as written before these options existed
     save_checkpoint(first.checkpoint, state)
-    resumed = train(tiny(tmp_path, normalise_depth=False), resume=first.checkpoint, progress=False)
+    resumed = train(tiny(tmp_path, normalize_depth=False), resume=first.checkpoint, progress=False)
     assert resumed.steps == 10
-    with pytest.raises(ValueError, match="normalise_depth"):
+    with pytest.raises(ValueError, match="normalize_depth"):
         train(tiny(tmp_path), resume=first.checkpoint, progress=False)
 
 
@@ -126,12 +126,15 @@ def test_warmup_ramps_the_learning_rate_and_clipping_bounds_the_step(tmp_path, m
     # Resuming mid-warm-up continues the same ramp: the rate is a function of the step.
     rates.clear()
     first = train(tiny(tmp_path / "b", stage1_steps=2, stage2_steps=0, warmup_steps=4), progress=False)
-    train(tiny(tmp_path / "b", stage1_steps=5, stage2_steps=1, warmup_steps=4), resume=first.checkpoint,
-          progress=False)  # fmt: skip
+    train(
+        tiny(tmp_path / "b", stage1_steps=5, stage2_steps=1, warmup_steps=4),
+        resume=first.checkpoint,
+        progress=False,
+    )
     assert rates == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3])
 
 
-def test_normalised_depth_makes_the_loss_blind_to_the_depth_scale():
+def test_normalized_depth_makes_the_loss_blind_to_the_depth_scale():
     torch.manual_seed(0)
     config = TrainConfig(height=32, width=104, net_width=0.125)
     disp_net, pose_net = train_module.build_models(config)
@@ -146,11 +149,11 @@ def test_normalised_depth_makes_the_loss_blind_to_the_depth_scale():
             return [3.0 * d for d in disp_net(image)]
 
     objective = train_module.DepthNormalLoss(config.objective_config(2))
-    for normalise, same in ((True, True), (False, False)):
-        a, _, _ = train_module.training_step(disp_net, pose_net, objective, batch, normalise_depth=normalise)
-        b, _, _ = train_module.training_step(Scaled(), pose_net, objective, batch, normalise_depth=normalise)
+    for normalize, same in ((True, True), (False, False)):
+        a, _, _ = train_module.training_step(disp_net, pose_net, objective, batch, normalize_depth=normalize)
+        b, _, _ = train_module.training_step(Scaled(), pose_net, objective, batch, normalize_depth=normalize)
         assert torch.allclose(a, b, rtol=1e-5) is same
-    _, _, predictions = train_module.training_step(disp_net, pose_net, objective, batch, normalise_depth=True)
+    _, _, predictions = train_module.training_step(disp_net, pose_net, objective, batch, normalize_depth=True)
     for depth in predictions["depths"]:
         assert torch.allclose(depth.mean(dim=(-2, -1)), torch.ones(2, 1))
 
@@ -235,10 +238,31 @@ def test_empty_kitti_dataset_stops_before_training(tmp_path, capsys):
 
 def test_cli_train_then_evaluate_synthetic(tmp_path, capsys):
     run = tmp_path / "run"
-    args = ["train", "--height", "32", "--width", "104", "--train-sequences", "2",
-            "--frames-per-sequence", "6", "--val-sequences", "1", "--net-width", "0.125",
-            "--stage1-steps", "3", "--stage2-steps", "2", "--out-dir", str(run), "--no-progress",
-            "--no-normal-smoothness", "--layer-alpha", "0"]  # fmt: skip
+    args = [
+        "train",
+        "--height",
+        "32",
+        "--width",
+        "104",
+        "--train-sequences",
+        "2",
+        "--frames-per-sequence",
+        "6",
+        "--val-sequences",
+        "1",
+        "--net-width",
+        "0.125",
+        "--stage1-steps",
+        "3",
+        "--stage2-steps",
+        "2",
+        "--out-dir",
+        str(run),
+        "--no-progress",
+        "--no-normal-smoothness",
+        "--layer-alpha",
+        "0",
+    ]
     assert main(args) == 0
     saved = json.loads((run / "config.json").read_text())
     assert saved["objective"] == {
@@ -277,8 +301,17 @@ def test_torchrun_two_processes_train_and_agree_on_the_weights(tmp_path):
     script = tmp_path / "worker.py"
     script.write_text(WORKER)
     run = tmp_path / "run"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29561",
-           str(script), str(run)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        "29561",
+        str(script),
+        str(run),
+    ]
     done = subprocess.run(
         cmd, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=600
     )

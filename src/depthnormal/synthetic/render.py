@@ -1,19 +1,19 @@
 r"""Render synthetic monocular video with exact depth, normals, poses and intrinsics.
 
 :func:`render_sequence` draws a scene of a family (``"street"`` or ``"room"``, see
-:mod:`depthnormal.sfm.data.scenes`) from a seed and ray-casts its frames in pure torch.
+:mod:`depthnormal.synthetic.scenes`) from a seed and ray-casts its frames in pure torch.
 
 **Ground truth and conventions** (those of :doc:`/conventions`):
 
 * ``images`` ``(T, 3, H, W)`` RGB in ``[0, 1]``; Lambertian, view-independent shading,
-  so a surface point has the same colour in every frame;
+  so a surface point has the same color in every frame;
 * ``depth`` ``(T, 1, H, W)``: camera z of the first surface hit (not the ray length),
   finite and positive at every pixel (the scenes are closed);
 * ``normals`` ``(T, 3, H, W)``: unit normals in the camera frame, facing the camera
   (:math:`N \cdot K^{-1}[u, v, 1]^T < 0`); a fronto-parallel wall is ``(0, 0, -1)``;
 * ``labels`` ``(T, 1, H, W)`` int64 surface ids, ``primitive * 8 + face`` (see
-  :mod:`depthnormal.sfm.data.primitives` for the faces), and ``planar`` ``(T, 1, H, W)``
-  bool: whether the surface hit is planar. A pixel whose 3x3 neighbourhood has one
+  :mod:`depthnormal.synthetic.primitives` for the faces), and ``planar`` ``(T, 1, H, W)``
+  bool: whether the surface hit is planar. A pixel whose 3x3 neighborhood has one
   planar label is a planar interior (:func:`planar_interior`);
 * ``world_to_camera`` ``(T, 4, 4)``: :math:`X_c = R X_w + t`; the pose the library's
   warping takes is :math:`T_{t \to s} = T_{cw}[s]\, T_{cw}[t]^{-1}`
@@ -24,12 +24,12 @@ r"""Render synthetic monocular video with exact depth, normals, poses and intrin
   (:func:`default_intrinsics`); any pinhole matrix may be given.
 
 **How it renders.** Pixel ``(u, v)`` casts the ray :math:`d = R^T K^{-1}[u, v, 1]^T`
-from the camera centre; its camera z is 1, so the ray parameter of the first hit *is*
+from the camera center; its camera z is 1, so the ray parameter of the first hit *is*
 the depth. Planes are tested against every pixel; each bounded primitive only against
 the pixels of its screen rectangle (the projection of its bounding box clipped to the
 near plane, one pixel wider), all pairs in one flat vectorised batch whose minimum per
 pixel is taken with ``scatter_reduce``. The result equals brute-force casting against
-every primitive (:func:`depthnormal.sfm.data.primitives.cast_rays`); ties go to the
+every primitive (:func:`depthnormal.synthetic.primitives.cast_rays`); ties go to the
 smaller primitive id. The texture at the hit is filtered by the pixel footprint
 ``w = t |d| / (sqrt(fx fy) max(|n . d| / |d|, 0.1))``.
 """
@@ -46,7 +46,7 @@ from torch import Tensor
 from depthnormal._checks import check_intrinsics, check_positive_int, check_tensor
 from depthnormal.geometry.camera import pixel_rays, scale_intrinsics
 from depthnormal.geometry.pose import invert_pose
-from depthnormal.sfm.data.primitives import (
+from depthnormal.synthetic.primitives import (
     BIG,
     KIND_BOX,
     KIND_PLANE,
@@ -60,8 +60,8 @@ from depthnormal.sfm.data.primitives import (
     planes_dense,
     surface_at,
 )
-from depthnormal.sfm.data.scenes import FAMILIES, Scene, make_scene
-from depthnormal.sfm.data.textures import albedo, shade
+from depthnormal.synthetic.scenes import FAMILIES, Scene, make_scene
+from depthnormal.synthetic.textures import albedo, shade
 
 __all__ = [
     "KITTI_IMAGE_SIZE",
@@ -91,7 +91,7 @@ def default_intrinsics(height: int = 128, width: int = 416, dtype: torch.dtype =
     """KITTI camera 2 intrinsics rescaled to ``height x width``.
 
     Conventions:
-        Pinhole ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixel centres at integers.
+        Pinhole ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixel centers at integers.
 
     Uses the library's one multi-scale rule,
     ``scale_intrinsics(K, (375 / height, 1242 / width))``.
@@ -131,7 +131,7 @@ class RenderedFrame:
         >>> scene = make_scene("street", 0)
         >>> pose = scene.trajectory.world_to_camera(1)[0]
         >>> frame = render_frame(scene, pose, default_intrinsics(8, 26), 8, 26)
-        >>> frame.labels[0, -1, 13].item() // 8 == scene.ids_named("ground")[0]  # bottom centre: the road
+        >>> frame.labels[0, -1, 13].item() // 8 == scene.ids_named("ground")[0]  # bottom center: the road
         True
     """
 
@@ -228,9 +228,9 @@ def relative_pose(world_to_camera: Tensor, target: int | Tensor, source: int | T
 
 
 def planar_interior(labels: Tensor, planar: Tensor) -> Tensor:
-    """Pixels whose whole 3x3 neighbourhood lies on one planar surface.
+    """Pixels whose whole 3x3 neighborhood lies on one planar surface.
 
-    Border pixels (with an incomplete neighbourhood) are excluded.
+    Border pixels (with an incomplete neighborhood) are excluded.
 
     Args:
         labels: ``(B, 1, H, W)`` int64 surface ids.
@@ -264,7 +264,7 @@ _EDGES = torch.tensor(
 
 
 def _screen_rects(
-    centre: Tensor, rotation: Tensor, half: Tensor, R: Tensor, t: Tensor, K: Tensor, height: int, width: int
+    center: Tensor, rotation: Tensor, half: Tensor, R: Tensor, t: Tensor, K: Tensor, height: int, width: int
 ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     """Inclusive pixel rectangles ``(u0, u1, v0, v1)`` (int64) containing each box's projection.
 
@@ -272,8 +272,8 @@ def _screen_rects(
     vertices are the box corners in front and the crossings of its edges with the near
     plane; its projection is the hull of theirs. Empty rectangles have ``u0 > u1``.
     """
-    signs = _SIGNS.to(centre)
-    corners = centre[:, None, :] + (signs[None] * half[:, None, :]) @ rotation.transpose(-1, -2)
+    signs = _SIGNS.to(center)
+    corners = center[:, None, :] + (signs[None] * half[:, None, :]) @ rotation.transpose(-1, -2)
     cam = corners @ R.T + t  # (Q, 8, 3)
     a, b = cam[:, _EDGES[:, 0]], cam[:, _EDGES[:, 1]]
     za, zb = a[..., 2], b[..., 2]
@@ -327,21 +327,21 @@ def _rect_pairs(u0: Tensor, u1: Tensor, v0: Tensor, v1: Tensor, width: int) -> t
 
 
 def _bounds(primitives: Primitives, kind: int, local: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """Oriented bounding boxes ``(centre, rotation, half_size)`` of primitives of one kind."""
+    """Oriented bounding boxes ``(center, rotation, half_size)`` of primitives of one kind."""
     if kind == KIND_BOX:
         return (
-            primitives.box_centre.index_select(0, local),
+            primitives.box_center.index_select(0, local),
             primitives.box_rotation.index_select(0, local),
             primitives.box_half_size.index_select(0, local),
         )
     if kind == KIND_SPHERE:
-        c = primitives.sphere_centre.index_select(0, local)
+        c = primitives.sphere_center.index_select(0, local)
         eye = torch.eye(3, dtype=c.dtype, device=c.device).expand(len(c), 3, 3)
         return c, eye, primitives.sphere_radius.index_select(0, local)[:, None].expand(-1, 3)
     r = primitives.cylinder_radius.index_select(0, local)
     h = primitives.cylinder_half_height.index_select(0, local)
     return (
-        primitives.cylinder_centre.index_select(0, local),
+        primitives.cylinder_center.index_select(0, local),
         primitives.cylinder_rotation.index_select(0, local),
         torch.stack([r, h, r], dim=-1),
     )
@@ -419,8 +419,8 @@ def render_frame(
     """Render one view of ``scene``.
 
     Conventions:
-        Those of :func:`render_sequence`; pixel centres at integer coordinates, each
-        pixel's ray ``R^T K^-1 [u, v, 1]^T`` from the camera centre.
+        Those of :func:`render_sequence`; pixel centers at integer coordinates, each
+        pixel's ray ``R^T K^-1 [u, v, 1]^T`` from the camera center.
 
     Args:
         scene: a scene (its dtype and device are the render's; see :meth:`Scene.to`).

@@ -3,15 +3,15 @@ import pytest
 import torch
 from PIL import Image
 
-from depthnormal.sfm.data.kitti_calib import (
+from depthnormal.formats.kitti import (
     project_velodyne,
     read_calib_file,
     read_kitti_calibration,
     read_velodyne,
     velodyne_to_image,
 )
-from depthnormal.sfm.data.synthetic import render_sequence
-from depthnormal.sfm.data.writers import OXTS_FIELDS, sfmlearner_folder, write_kitti_raw, write_sfmlearner
+from depthnormal.synthetic.export import OXTS_FIELDS, sfmlearner_folder, write_kitti_raw, write_sfmlearner
+from depthnormal.synthetic.render import render_sequence
 from depthnormal.viz import to_uint8
 
 H, W = 32, 104

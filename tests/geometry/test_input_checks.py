@@ -137,14 +137,14 @@ def test_image_device_mismatch(op):
 @pytest.mark.parametrize(
     ("op", "kwargs", "name"),
     [
-        (call_d2n, {"neighbours": 6}, "neighbours"),
+        (call_d2n, {"neighbors": 6}, "neighbors"),
         (call_d2n, {"dilation": 0}, "dilation"),
         (call_d2n, {"dilation": 3}, "dilation"),
         (call_d2n, {"alpha": -1.0}, "alpha"),
         (call_d2n, {"alpha": float("nan")}, "alpha"),
         (call_n2d, {"max_ratio": 1.0}, "max_ratio"),
         (call_n2d, {"eps": -1.0}, "eps"),
-        (call_n2d, {"neighbours": 2}, "neighbours"),
+        (call_n2d, {"neighbors": 2}, "neighbors"),
         (call_fit, {"alpha": float("inf")}, "alpha"),
     ],
 )

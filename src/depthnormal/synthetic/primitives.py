@@ -3,11 +3,11 @@ r"""Analytic primitives and vectorised ray intersection.
 Four kinds of primitive live in one world frame:
 
 * :class:`Plane` -- the infinite plane :math:`\{X : n \cdot X = o\}` (seen from both sides);
-* :class:`Box` -- a box with centre :math:`c`, half sizes :math:`e` and a rotation
+* :class:`Box` -- a box with center :math:`c`, half sizes :math:`e` and a rotation
   :math:`R` (world from box frame; identity for an axis-aligned box). A ray that starts
   inside a box meets its far side, so a box also serves as a closed room;
-* :class:`Sphere` -- centre and radius;
-* :class:`Cylinder` -- a capped cylinder around the box-frame y axis, with centre,
+* :class:`Sphere` -- center and radius;
+* :class:`Cylinder` -- a capped cylinder around the box-frame y axis, with center,
   radius, half height and rotation (identity: a vertical cylinder in a y-down world).
 
 A ray is :math:`X(t) = o + t\,d`; the *ray parameter* ``t`` is measured in units of
@@ -34,7 +34,7 @@ are not (:func:`is_planar_face`).
 
 Intersections are computed for flat lists of (primitive, ray) pairs, so a renderer can
 test each primitive only against the rays that may meet it (see
-:func:`depthnormal.sfm.data.synthetic.render_frame`), and :func:`cast_rays` tests all
+:func:`depthnormal.synthetic.render.render_frame`), and :func:`cast_rays` tests all
 pairs: both give bit-identical ray parameters for the same pair.
 """
 
@@ -103,11 +103,11 @@ class Plane:
     """An infinite plane ``normal . X = offset``.
 
     Attributes:
-        normal: a normal (normalised on build); it also picks the orientation of
+        normal: a normal (normalized on build); it also picks the orientation of
             the texture axes.
         offset: signed distance along the unit normal.
         s_axis: in-plane texture axis ``a_s`` (projected into the plane and
-            normalised); ``None`` picks one. ``a_t = n x a_s``.
+            normalized); ``None`` picks one. ``a_t = n x a_s``.
 
     Example:
         >>> ground = Plane((0.0, -1.0, 0.0), -1.5, s_axis=(1.0, 0.0, 0.0))  # y = 1.5, below the camera
@@ -125,7 +125,7 @@ class Box:
     """A box; with ``rotation=None`` it is axis-aligned.
 
     Attributes:
-        centre: world centre.
+        center: world center.
         half_size: half extents along the box axes, all positive.
         rotation: world-from-box rotation (its columns are the box axes in the world).
 
@@ -135,7 +135,7 @@ class Box:
         [False]
     """
 
-    centre: Vector
+    center: Vector
     half_size: Vector
     rotation: Matrix | None = None
 
@@ -145,7 +145,7 @@ class Sphere:
     """A sphere.
 
     Attributes:
-        centre: world centre.
+        center: world center.
         radius: positive radius.
 
     Example:
@@ -156,7 +156,7 @@ class Sphere:
         ([4.0], [[0.0, 0.0, -1.0]])
     """
 
-    centre: Vector
+    center: Vector
     radius: float
 
 
@@ -165,7 +165,7 @@ class Cylinder:
     """A capped cylinder around its box-frame y axis.
 
     Attributes:
-        centre: world centre (middle of the axis).
+        center: world center (middle of the axis).
         radius: positive radius.
         half_height: half the length of the axis.
         rotation: world-from-cylinder rotation; ``None`` keeps the axis along world y.
@@ -176,7 +176,7 @@ class Cylinder:
         [[0.1, 2.5, 0.1]]
     """
 
-    centre: Vector
+    center: Vector
     radius: float
     half_height: float
     rotation: Matrix | None = None
@@ -200,13 +200,13 @@ class Primitives:
         plane_normal: ``(Np, 3)`` unit normals.
         plane_offset: ``(Np,)``.
         plane_axes: ``(Np, 2, 3)`` texture axes ``a_s``, ``a_t``.
-        box_centre: ``(Nb, 3)``.
+        box_center: ``(Nb, 3)``.
         box_rotation: ``(Nb, 3, 3)`` world from box.
         box_half_size: ``(Nb, 3)``.
         box_aligned: ``(Nb,)`` bool, the rotation is the identity.
-        sphere_centre: ``(Ns, 3)``.
+        sphere_center: ``(Ns, 3)``.
         sphere_radius: ``(Ns,)``.
-        cylinder_centre: ``(Nc, 3)``.
+        cylinder_center: ``(Nc, 3)``.
         cylinder_rotation: ``(Nc, 3, 3)`` world from cylinder.
         cylinder_radius: ``(Nc,)``.
         cylinder_half_height: ``(Nc,)``.
@@ -226,13 +226,13 @@ class Primitives:
     plane_normal: Tensor
     plane_offset: Tensor
     plane_axes: Tensor
-    box_centre: Tensor
+    box_center: Tensor
     box_rotation: Tensor
     box_half_size: Tensor
     box_aligned: Tensor
-    sphere_centre: Tensor
+    sphere_center: Tensor
     sphere_radius: Tensor
-    cylinder_centre: Tensor
+    cylinder_center: Tensor
     cylinder_rotation: Tensor
     cylinder_radius: Tensor
     cylinder_half_height: Tensor
@@ -301,13 +301,13 @@ class Primitives:
             plane_normal=normal,
             plane_offset=torch.tensor([p.offset for p in planes], dtype=dtype),
             plane_axes=torch.stack(axes) if axes else torch.zeros(0, 2, 3, dtype=dtype),
-            box_centre=vec([b.centre for b in boxes], 3),
+            box_center=vec([b.center for b in boxes], 3),
             box_rotation=rot([b.rotation for b in boxes]),
             box_half_size=vec([b.half_size for b in boxes], 3),
             box_aligned=torch.tensor([b.rotation is None for b in boxes], dtype=torch.bool),
-            sphere_centre=vec([s.centre for s in spheres], 3),
+            sphere_center=vec([s.center for s in spheres], 3),
             sphere_radius=torch.tensor([s.radius for s in spheres], dtype=dtype),
-            cylinder_centre=vec([c.centre for c in cylinders], 3),
+            cylinder_center=vec([c.center for c in cylinders], 3),
             cylinder_rotation=rot([c.rotation for c in cylinders]),
             cylinder_radius=torch.tensor([c.radius for c in cylinders], dtype=dtype),
             cylinder_half_height=torch.tensor([c.half_height for c in cylinders], dtype=dtype),
@@ -350,7 +350,7 @@ class Primitives:
         """Oriented boxes that enclose every bounded primitive.
 
         Returns:
-            ``(ids, centre (Q, 3), rotation (Q, 3, 3), half_size (Q, 3))`` for the ``Q``
+            ``(ids, center (Q, 3), rotation (Q, 3, 3), half_size (Q, 3))`` for the ``Q``
             bounded primitives (boxes, then spheres, then cylinders); planes are unbounded
             and left out.
 
@@ -363,7 +363,7 @@ class Primitives:
         r, h = self.cylinder_radius, self.cylinder_half_height
         return (
             torch.cat([self.box_ids, self.sphere_ids, self.cylinder_ids]),
-            torch.cat([self.box_centre, self.sphere_centre, self.cylinder_centre]),
+            torch.cat([self.box_center, self.sphere_center, self.cylinder_center]),
             torch.cat([self.box_rotation, eye, self.cylinder_rotation]),
             torch.cat(
                 [
@@ -451,9 +451,9 @@ def _rotate(r9: Tensor, d: Tensor) -> Tensor:
     return d[0:1] * r9[0:3] + d[1:2] * r9[3:6] + d[2:3] * r9[6:9]
 
 
-def _local_origin(rotation: Tensor, centre: Tensor, origin: Tensor) -> Tensor:
+def _local_origin(rotation: Tensor, center: Tensor, origin: Tensor) -> Tensor:
     """``R^T (o - c)`` per primitive, ``(P, 3)``."""
-    v = origin - centre
+    v = origin - center
     return v[:, 0:1] * rotation[:, 0, :] + v[:, 1:2] * rotation[:, 1, :] + v[:, 2:3] * rotation[:, 2, :]
 
 
@@ -464,16 +464,16 @@ def _terms(primitives: Primitives, kind: int, origin: Tensor, rotated: bool = Tr
         along = primitives.plane_offset - (n[:, 0] * origin[0] + n[:, 1] * origin[1] + n[:, 2] * origin[2])
         return torch.cat([n, along[:, None]], dim=1).T.contiguous()
     if kind == KIND_SPHERE:
-        oc = origin - primitives.sphere_centre
+        oc = origin - primitives.sphere_center
         c = (oc * oc).sum(-1) - primitives.sphere_radius**2
         return torch.cat([oc, c[:, None]], dim=1).T.contiguous()
     if kind == KIND_BOX:
         rotation, half = primitives.box_rotation, primitives.box_half_size
-        o_local = _local_origin(rotation, primitives.box_centre, origin)
+        o_local = _local_origin(rotation, primitives.box_center, origin)
         parts = [-half - o_local, half - o_local] + ([rotation.reshape(-1, 9)] if rotated else [])
         return torch.cat(parts, dim=1).T.contiguous()
     rotation = primitives.cylinder_rotation
-    o_local = _local_origin(rotation, primitives.cylinder_centre, origin)
+    o_local = _local_origin(rotation, primitives.cylinder_center, origin)
     r, h = primitives.cylinder_radius, primitives.cylinder_half_height
     return torch.cat([o_local, rotation.reshape(-1, 9), r[:, None], h[:, None]], dim=1).T.contiguous()
 
@@ -671,7 +671,7 @@ def surface_at(
             uvk = torch.stack([_dot3(p, axes[:, 0]), _dot3(p, axes[:, 1])], dim=-1)
         elif k == KIND_SPHERE:
             r = primitives.sphere_radius.index_select(0, local)
-            q = p - primitives.sphere_centre.index_select(0, local)
+            q = p - primitives.sphere_center.index_select(0, local)
             nk = q / q.norm(dim=-1, keepdim=True)
             fk = torch.zeros_like(local)
             uvk = torch.stack(
@@ -680,7 +680,7 @@ def surface_at(
         elif k == KIND_BOX:
             rotation = primitives.box_rotation.index_select(0, local)
             half = primitives.box_half_size.index_select(0, local)
-            q = _rotate_to_local(rotation, p - primitives.box_centre.index_select(0, local))
+            q = _rotate_to_local(rotation, p - primitives.box_center.index_select(0, local))
             axis = (q.abs() / half).argmax(-1)
             coordinate = q.gather(-1, axis[:, None])
             sign = torch.where(coordinate >= 0, 1.0, -1.0).to(dtype)
@@ -695,7 +695,7 @@ def surface_at(
             rotation = primitives.cylinder_rotation.index_select(0, local)
             r = primitives.cylinder_radius.index_select(0, local)
             h = primitives.cylinder_half_height.index_select(0, local)
-            q = _rotate_to_local(rotation, p - primitives.cylinder_centre.index_select(0, local))
+            q = _rotate_to_local(rotation, p - primitives.cylinder_center.index_select(0, local))
             radial = torch.sqrt(q[:, 0] ** 2 + q[:, 2] ** 2)
             on_cap = ((q[:, 1].abs() - h).abs() / h) < ((radial - r).abs() / r)
             up = q[:, 1] < 0

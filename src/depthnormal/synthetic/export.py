@@ -26,13 +26,13 @@ Velodyne-to-camera transform are KITTI-like (the Velodyne frame is x forward, y 
 z up, mounted above and behind the camera). All matrices are used exactly as written
 to the text files (six-decimal ``%e``), so reading them back reproduces the points.
 
-Each scan samples the rendered depth at pixel centres along scan lines (every
+Each scan samples the rendered depth at pixel centers along scan lines (every
 ``beam_spacing``-th row with a slow vertical wobble, every ``point_spacing``-th column
 with random jitter: about 4% of the pixels, like KITTI's projected scans), transforms
 the points into the Velodyne frame and stores them as float32 with the pixel's grey
 value as reflectance; it adds points hit by Velodyne rays outside the camera's view
 (behind, beside, below), which a projection must drop. Projecting a scan with
-:func:`depthnormal.sfm.data.kitti_calib.project_velodyne` reproduces the rendered
+:func:`depthnormal.formats.kitti.project_velodyne` reproduces the rendered
 depth at the sampled pixels (to float32 precision) and nothing elsewhere.
 
 ``oxts`` files hold KITTI's 30 values (lat, lon, alt, roll, pitch, yaw, vn, ve, vf, vl,
@@ -55,26 +55,53 @@ from typing import Literal
 import numpy as np
 import torch
 
-from depthnormal.sfm.data.kitti_calib import (
+from depthnormal.formats.kitti import (
     KittiCalibration,
     read_kitti_calibration,
     velodyne_to_image,
     write_calib_file,
     write_velodyne,
 )
-from depthnormal.sfm.data.primitives import cast_rays
-from depthnormal.sfm.data.scenes import Scene, make_scene
-from depthnormal.sfm.data.synthetic import SyntheticSequence
+from depthnormal.synthetic.primitives import cast_rays
+from depthnormal.synthetic.render import SyntheticSequence
+from depthnormal.synthetic.scenes import Scene, make_scene
 from depthnormal.viz import to_uint8
 
 __all__ = ["OXTS_FIELDS", "KittiDrive", "sfmlearner_folder", "write_kitti_raw", "write_sfmlearner"]
 
 #: The 30 OXTS fields in file order.
 OXTS_FIELDS: tuple[str, ...] = (
-    "lat", "lon", "alt", "roll", "pitch", "yaw", "vn", "ve", "vf", "vl", "vu", "ax", "ay", "az", "af",
-    "al", "au", "wx", "wy", "wz", "wf", "wl", "wu", "pos_accuracy", "vel_accuracy", "navstat",
-    "numsats", "posmode", "velmode", "orimode",
-)  # fmt: skip
+    "lat",
+    "lon",
+    "alt",
+    "roll",
+    "pitch",
+    "yaw",
+    "vn",
+    "ve",
+    "vf",
+    "vl",
+    "vu",
+    "ax",
+    "ay",
+    "az",
+    "af",
+    "al",
+    "au",
+    "wx",
+    "wy",
+    "wz",
+    "wf",
+    "wl",
+    "wu",
+    "pos_accuracy",
+    "vel_accuracy",
+    "navstat",
+    "numsats",
+    "posmode",
+    "velmode",
+    "orimode",
+)
 
 _BASELINE_02 = 0.06
 # KITTI-like extrinsics (close to those of the 2011_09_26 drives).
@@ -120,7 +147,7 @@ def sfmlearner_folder(sequence: SyntheticSequence) -> str:
         The name.
 
     Example:
-        >>> from depthnormal.sfm.data.synthetic import render_sequence
+        >>> from depthnormal.synthetic.render import render_sequence
         >>> sfmlearner_folder(render_sequence("room", 12, 1, height=4, width=8))
         'room_0000012'
     """
@@ -157,7 +184,7 @@ def write_sfmlearner(
 
     Example:
         >>> import tempfile
-        >>> from depthnormal.sfm.data.synthetic import render_sequence
+        >>> from depthnormal.synthetic.render import render_sequence
         >>> seqs = [render_sequence("room", s, 3, height=8, width=16) for s in (0, 1)]
         >>> with tempfile.TemporaryDirectory() as d:
         ...     write_sfmlearner(d, seqs, val_fraction=0.5)
@@ -215,7 +242,7 @@ class KittiDrive:
 
     Example:
         >>> import tempfile
-        >>> from depthnormal.sfm.data.synthetic import render_sequence
+        >>> from depthnormal.synthetic.render import render_sequence
         >>> with tempfile.TemporaryDirectory() as d:
         ...     drive = write_kitti_raw(d, [render_sequence("room", 0, 1, height=16, width=52)])[0]
         ...     drive.frames, 0 < drive.points_in_view[0] < 16 * 52
@@ -281,26 +308,26 @@ def _scan_pixels(
     return flat // width, flat % width
 
 
-def _oxts(centres: np.ndarray, R_wc: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """``(T, 30)`` OXTS rows from camera centres, camera-to-world rotations and ``(yaw, pitch, roll)``.
+def _oxts(centers: np.ndarray, R_wc: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """``(T, 30)`` OXTS rows from camera centers, camera-to-world rotations and ``(yaw, pitch, roll)``.
 
     Velocities are backward differences at 10 Hz (frame 0: forward difference),
     accelerations and angular rates backward differences of those (frame 0: zero).
     """
-    count = len(centres)
+    count = len(centers)
     rate = 10.0
-    velocity = np.zeros_like(centres)
-    accel = np.zeros_like(centres)
+    velocity = np.zeros_like(centers)
+    accel = np.zeros_like(centers)
     turn = np.zeros_like(angles)
     if count > 1:
-        velocity[1:] = (centres[1:] - centres[:-1]) * rate
-        velocity[0] = (centres[1] - centres[0]) * rate
+        velocity[1:] = (centers[1:] - centers[:-1]) * rate
+        velocity[0] = (centers[1] - centers[0]) * rate
         accel[1:] = (velocity[1:] - velocity[:-1]) * rate
         turn[1:] = (angles[1:] - angles[:-1]) * rate
     # Vehicle axes in the world: forward = camera z, left = -camera x, up = -camera y.
     forward, left, up = R_wc[:, :, 2], -R_wc[:, :, 0], -R_wc[:, :, 1]
     rows = np.zeros((count, 30))
-    north, east, height = centres[:, 2], centres[:, 0], -centres[:, 1]
+    north, east, height = centers[:, 2], centers[:, 0], -centers[:, 1]
     rows[:, 0] = _LAT0 + np.degrees(north / _EARTH)
     rows[:, 1] = _LON0 + np.degrees(east / (_EARTH * math.cos(math.radians(_LAT0))))
     rows[:, 2] = _ALT0 + height
@@ -363,7 +390,7 @@ def write_kitti_raw(
 
     Example:
         >>> import tempfile
-        >>> from depthnormal.sfm.data.synthetic import render_sequence
+        >>> from depthnormal.synthetic.render import render_sequence
         >>> seq = render_sequence("street", 0, 2, height=16, width=52)
         >>> with tempfile.TemporaryDirectory() as d:
         ...     drive = write_kitti_raw(d, [seq], hold_frames=[0])[0]
@@ -475,9 +502,9 @@ def _write_drive(
         counts.append(len(inside))
     # OXTS from the written frame order (a held frame has the same pose: zero velocity).
     inverse = np.linalg.inv(world_to_camera[order])
-    centres, R_wc = inverse[:, :3, 3], inverse[:, :3, :3]
-    angles = scene.trajectory.centres_and_angles(len(seq))[1].numpy()[order]
-    for k, row in enumerate(_oxts(centres, R_wc, angles)):
+    centers, R_wc = inverse[:, :3, 3], inverse[:, :3, :3]
+    angles = scene.trajectory.centers_and_angles(len(seq))[1].numpy()[order]
+    for k, row in enumerate(_oxts(centers, R_wc, angles)):
         (drive / "oxts" / "data" / f"{k:010d}.txt").write_text(_format_oxts(row))
     (drive / "oxts" / "dataformat.txt").write_text("".join(f"{f}\n" for f in OXTS_FIELDS))
     stamps = _timestamps(len(order))

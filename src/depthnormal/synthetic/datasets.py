@@ -1,7 +1,7 @@
 r"""Torch datasets of synthetic video: training snippets and a held-out evaluation set.
 
 Both pre-render their sequences once, in memory, with
-:func:`depthnormal.sfm.data.synthetic.render_sequence`.
+:func:`depthnormal.synthetic.render.render_sequence`.
 
 **Seeds.** Sequence ``i`` of a training set uses seed ``base_seed + i``
 (:func:`train_seeds`); scene ``i`` of an evaluation set uses
@@ -25,8 +25,8 @@ import torch
 from torch.utils.data import Dataset
 
 from depthnormal._checks import check_positive_int
-from depthnormal.sfm.data.scenes import FAMILIES
-from depthnormal.sfm.data.synthetic import SyntheticSequence, relative_pose, render_sequence
+from depthnormal.synthetic.render import SyntheticSequence, relative_pose, render_sequence
+from depthnormal.synthetic.scenes import FAMILIES
 
 __all__ = ["EVAL_SEED_OFFSET", "SyntheticEvaluation", "SyntheticSnippets", "eval_seeds", "train_seeds"]
 
@@ -118,14 +118,14 @@ def _render_all(
 
 
 class SyntheticSnippets(Dataset):
-    """Training snippets: a target frame, its neighbours as sources, and exact ground truth.
+    """Training snippets: a target frame, its neighbors as sources, and exact ground truth.
 
     Conventions:
         ``poses[k]`` is ``T_target_to_source`` for ``sources[k]``; images in ``[0, 1]``;
         depth is camera z; normals unit and camera-facing.
 
     Renders ``num_sequences`` sequences of ``frames_per_sequence`` frames on
-    construction. Item ``j`` is the snippet of sequence ``j // k`` centred on frame
+    construction. Item ``j`` is the snippet of sequence ``j // k`` centered on frame
     ``half + j % k``, with ``half = (sequence_length // 2) * frame_stride`` and
     ``k = frames_per_sequence - 2 * half`` snippets per sequence. Sources are the
     frames ``t - half, ..., t - frame_stride, t + frame_stride, ..., t + half`` in
@@ -139,7 +139,7 @@ class SyntheticSnippets(Dataset):
         width: image width (e.g. 208 or 416).
         families: scene families, cycled over the sequences.
         base_seed: seed of sequence 0 (see the module notes).
-        frame_stride: frames between neighbouring snippet frames. The ``room``
+        frame_stride: frames between neighboring snippet frames. The ``room``
             camera moves a few centimetres per frame, under a pixel of parallax at
             64x208; a stride widens the baseline, as NYUv2 training subsamples frames.
         dtype: floating dtype of the tensors.

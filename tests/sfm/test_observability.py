@@ -1,5 +1,5 @@
 from benchmarks.observability import photometric_contrast
-from depthnormal.sfm.data.datasets import SyntheticSnippets
+from depthnormal.synthetic.datasets import SyntheticSnippets
 
 
 def test_the_true_depth_explains_the_street_frames_best():

@@ -3,14 +3,14 @@ import torch
 from torch.utils.data import DataLoader
 
 from depthnormal import inverse_warp
-from depthnormal.sfm.data.datasets import (
+from depthnormal.synthetic.datasets import (
     EVAL_SEED_OFFSET,
     SyntheticEvaluation,
     SyntheticSnippets,
     eval_seeds,
     train_seeds,
 )
-from depthnormal.sfm.data.synthetic import render_sequence
+from depthnormal.synthetic.render import render_sequence
 
 H, W = 32, 104
 
@@ -22,7 +22,7 @@ def snippets():
 
 def test_snippet_layout_and_contents(snippets):
     assert len(snippets) == 2 * (6 - 4)
-    item = snippets[3]  # sequence 1, centre frame 3
+    item = snippets[3]  # sequence 1, center frame 3
     assert item["seed"] == 8
     assert item["frame"] == 3
     seq = render_sequence("room", 8, 6, H, W)  # families alternate: sequence 1 is a room
@@ -40,7 +40,7 @@ def test_snippet_layout_and_contents(snippets):
 
 def test_snippet_poses_warp_sources_onto_the_target(snippets):
     item = snippets[0]
-    for k in (1, 2):  # the nearest neighbours
+    for k in (1, 2):  # the nearest neighbors
         warped, valid = inverse_warp(
             item["sources"][k : k + 1], item["depth"][None], item["poses"][k : k + 1], item["intrinsics"]
         )
@@ -89,7 +89,7 @@ def test_train_and_eval_seed_ranges_never_overlap():
 def test_frame_stride_skips_frames_and_keeps_the_poses_exact():
     strided = SyntheticSnippets(1, 9, sequence_length=3, height=H, width=W, base_seed=8, frame_stride=3)
     assert len(strided) == 9 - 2 * 3
-    item = strided[1]  # centre frame 3 + 1
+    item = strided[1]  # center frame 3 + 1
     seq = render_sequence("street", 8, 9, H, W)
     assert item["frame"] == 4
     assert torch.equal(item["target"], seq.images[4])

@@ -1,8 +1,8 @@
 r"""Procedural textures fixed to surfaces, and Lambertian shading with fixed lights.
 
 A :class:`Material` describes a texture as a function of a surface's own coordinates
-``(s, t)`` in metres (see :mod:`depthnormal.sfm.data.primitives`), so a texture moves
-with its surface and two frames of a static scene see the same colour at the same
+``(s, t)`` in metres (see :mod:`depthnormal.synthetic.primitives`), so a texture moves
+with its surface and two frames of a static scene see the same color at the same
 surface point. The albedo at a point is
 
 .. math::
@@ -12,7 +12,7 @@ surface point. The albedo at a point is
 
 clamped to ``[0, 1]``, where
 
-* ``m`` is a sharp pattern (colour edges that are *not* depth edges): ``stripes`` (a
+* ``m`` is a sharp pattern (color edges that are *not* depth edges): ``stripes`` (a
   square wave ``w_1``), ``checks`` (``w_1`` xor ``w_2``) or ``grid`` (``w_1`` and
   ``w_2``: windows, tiles, posters, lane markings). A square wave is
   ``frac(f . (s, t) + phase + A_w sin(2 pi f_w s)) < duty``; the optional warp bends
@@ -29,7 +29,7 @@ A small ``noise`` and no pattern give a nearly uniform, *low-texture* surface.
 of a pixel on the surface, in metres): square-wave edges are ramps 1.5 footprints
 wide, and components whose period falls below about two footprints fade to their
 mean. Without it distant stripes alias, and the same surface point would get
-different colours in neighbouring frames.
+different colors in neighboring frames.
 
 **Shading** (:func:`shade`) is Lambertian and view-independent:
 ``rgb = albedo * (ambient + sum_l I_l max(0, n . l_l))`` with white directional lights
@@ -57,7 +57,7 @@ PATTERNS: tuple[str, ...] = ("none", "stripes", "checks", "grid")
 
 _OCTAVES = ((1.0, 0.5), (2.7, 0.3), (7.3, 0.2))
 
-Colour = tuple[float, float, float]
+Color = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ class Material:
     """A procedural texture (see the module notes for the formula).
 
     Attributes:
-        colour: base RGB in ``[0, 1]``.
+        color: base RGB in ``[0, 1]``.
         accent: pattern RGB, where the pattern ``m`` is 1.
         pattern: ``"none"``, ``"stripes"``, ``"checks"`` or ``"grid"``.
         frequency: wave 1 frequency ``(f_s, f_t)`` in cycles per metre.
@@ -93,8 +93,8 @@ class Material:
         tensor([0.1480, 0.7944])
     """
 
-    colour: Colour
-    accent: Colour = (0.0, 0.0, 0.0)
+    color: Color
+    accent: Color = (0.0, 0.0, 0.0)
     pattern: str = "none"
     frequency: tuple[float, float] = (1.0, 0.0)
     duty: float = 0.5
@@ -114,7 +114,7 @@ class Material:
     def __post_init__(self) -> None:
         if self.pattern not in PATTERNS:
             raise ValueError(f"pattern must be one of {list(PATTERNS)}, got {self.pattern!r}")
-        for name in ("colour", "accent"):
+        for name in ("color", "accent"):
             c = getattr(self, name)
             if len(c) != 3 or not all(0.0 <= v <= 1.0 for v in c):
                 raise ValueError(f"{name} must be an RGB triple in [0, 1], got {c!r}")
@@ -170,8 +170,8 @@ class MaterialTable:
             c1, c2, c12 = mix[m.pattern]
             rows.append(
                 [
-                    *m.colour,
-                    *(a - c for a, c in zip(m.accent, m.colour, strict=True)),
+                    *m.color,
+                    *(a - c for a, c in zip(m.accent, m.color, strict=True)),
                     *m.frequency,
                     m.duty,
                     m.phase,
@@ -229,7 +229,7 @@ class Lighting:
 
     Attributes:
         ambient: ambient term.
-        directions: unit vectors towards the lights (normalised on use).
+        directions: unit vectors towards the lights (normalized on use).
         intensities: one per light.
 
     Example:
@@ -365,8 +365,8 @@ def albedo(table: MaterialTable, primitive: Tensor, face: Tensor, uv: Tensor, fo
     nu = (weights * torch.exp(-((2 * fp[None] * frequency) ** 2)) * (2 * octaves - 1)).sum(0)
     grain = p[18] * torch.exp(-((2 * fp * p[25]) ** 2)) * torch.sin(two_pi * (p[19] * s + p[20] * t))
     brightness = 1 + p[16] * nu + grain + p[21] * s + p[22] * t
-    colour = p[0:3] + m * p[3:6]
-    return (colour * brightness).clamp(0, 1).T
+    color = p[0:3] + m * p[3:6]
+    return (color * brightness).clamp(0, 1).T
 
 
 def shade(albedo_rgb: Tensor, normal: Tensor, lighting: Lighting, unlit: Tensor | None = None) -> Tensor:

@@ -1,19 +1,18 @@
 import pytest
 import torch
-from helpers import intrinsics, plane_depth, rays, unit
+from helpers import intrinsics, plane_depth, rays, step_scene, unit
 from hypothesis import given
 from strategies import layer_options, plane_scenes
-from test_depth_to_normal import step_scene
 
 from depthnormal import NormalToDepth, depth_to_normal, normal_to_depth
-from depthnormal.geometry import NEIGHBOUR_OFFSETS
+from depthnormal.geometry import NEIGHBOR_OFFSETS
 
 
 def _options(scene, options):
     if min(scene.depth.shape[-2:]) < 2 * options["dilation"]:
         options = {**options, "dilation": 1}
     image = scene.image if options["use_image"] else None
-    kwargs = {k: options[k] for k in ("alpha", "neighbours", "dilation")}
+    kwargs = {k: options[k] for k in ("alpha", "neighbors", "dilation")}
     return image, kwargs
 
 
@@ -23,7 +22,7 @@ def _options(scene, options):
 @given(scene=plane_scenes(), options=layer_options)
 def test_analytic_normals_return_the_plane_depth(scene, options):
     image, kwargs = _options(scene, options)
-    # A generous ratio bound: the strategy allows steep planes whose neighbours differ a lot.
+    # A generous ratio bound: the strategy allows steep planes whose neighbors differ a lot.
     out = normal_to_depth(scene.depth, scene.normals, scene.K, image, max_ratio=10.0, **kwargs)
     assert torch.allclose(out, scene.depth, rtol=1e-9, atol=0)
 
@@ -59,10 +58,10 @@ def test_either_normal_orientation_gives_the_same_depth():
 # --- validity -----------------------------------------------------------------------------------
 
 
-def test_weights_renormalise_and_fallback_keeps_input_depth():
+def test_weights_renormalize_and_fallback_keeps_input_depth():
     K = intrinsics(20.0, 20.0, 3.0, 3.0)
     depth = torch.rand(1, 1, 7, 7, generator=torch.Generator().manual_seed(1), dtype=torch.float64) + 1
-    # Normals perpendicular to every ray through the centre column: |N . r(j)| tiny.
+    # Normals perpendicular to every ray through the center column: |N . r(j)| tiny.
     r = rays(K, 7, 7)
     tangent = torch.linalg.cross(
         r, torch.tensor([0.0, 1.0, 0.0], dtype=torch.float64).view(3, 1, 1).expand(3, 7, 7), dim=0
@@ -78,7 +77,7 @@ def test_weights_renormalise_and_fallback_keeps_input_depth():
 
 
 def test_ratio_bound_drops_far_candidates():
-    # A steep plane: neighbours' planes predict depths far from their own -> dropped at 1.01.
+    # A steep plane: neighbors' planes predict depths far from their own -> dropped at 1.01.
     K = intrinsics(5.0, 5.0, 2.0, 2.0)
     n = unit([0.6, 0.0, -0.8])
     depth = plane_depth(n, -1.0, K, 5, 5)
@@ -86,7 +85,7 @@ def test_ratio_bound_drops_far_candidates():
     _, loose = normal_to_depth(depth, normals, K, max_ratio=10.0, return_weights=True)
     _, tight = normal_to_depth(depth, normals, K, max_ratio=1.01, return_weights=True)
     assert bool((loose > 0).sum() > (tight > 0).sum())
-    horizontal = [i for i, (du, dv) in enumerate(NEIGHBOUR_OFFSETS[8]) if du != 0]
+    horizontal = [i for i, (du, dv) in enumerate(NEIGHBOR_OFFSETS[8]) if du != 0]
     assert bool((tight[:, horizontal] == 0).all())
 
 
@@ -95,7 +94,7 @@ def test_border_candidates_outside_image_get_zero_weight():
     depth = torch.full((1, 1, 5, 5), 2.0, dtype=torch.float64)
     normals = torch.tensor([0.0, 0.0, -1.0], dtype=torch.float64).view(1, 3, 1, 1).expand(1, 3, 5, 5)
     _, w = normal_to_depth(depth, normals, K, return_weights=True)
-    right = NEIGHBOUR_OFFSETS[8].index((1, 0))
+    right = NEIGHBOR_OFFSETS[8].index((1, 0))
     assert bool((w[0, right, :, -1] == 0).all())
     assert torch.allclose(w[0, :, 0, 0].sum(), torch.tensor(1.0, dtype=torch.float64))
     assert int((w[0, :, 0, 0] > 0).sum()) == 3  # right, down, down-right
@@ -104,10 +103,10 @@ def test_border_candidates_outside_image_get_zero_weight():
 # --- edge-awareness -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
-def test_edge_aware_depth_does_not_bleed_across_the_step(neighbours):
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_edge_aware_depth_does_not_bleed_across_the_step(neighbors):
     depth, image, K, truth_normals, edge = step_scene()
-    kwargs = {"neighbours": neighbours, "max_ratio": 3.0}
+    kwargs = {"neighbors": neighbors, "max_ratio": 3.0}
     aware = normal_to_depth(depth, truth_normals, K, image, alpha=10.0, **kwargs)
     blind = normal_to_depth(depth, truth_normals, K, image, alpha=0.0, **kwargs)
     rel_aware = ((aware - depth).abs() / depth)[..., edge - 1 : edge + 1]
@@ -135,8 +134,8 @@ def test_scaling_depth_scales_output(scale):
     )
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
-def test_horizontal_flip_equivariance(neighbours):
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_horizontal_flip_equivariance(neighbors):
     # The candidate set is mirror-symmetric, so this holds for any depth and normals.
     g = torch.Generator().manual_seed(4)
     h, w = 8, 11
@@ -147,9 +146,9 @@ def test_horizontal_flip_equivariance(neighbours):
     K = intrinsics(12.0, 10.0, 4.3, 3.0)
     K_flip = intrinsics(12.0, 10.0, w - 1 - 4.3, 3.0)
     sign = torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64).view(1, 3, 1, 1)
-    base = normal_to_depth(depth, normals, K, image, neighbours=neighbours)
+    base = normal_to_depth(depth, normals, K, image, neighbors=neighbors)
     flipped = normal_to_depth(
-        depth.flip(-1), normals.flip(-1) * sign, K_flip, image.flip(-1), neighbours=neighbours
+        depth.flip(-1), normals.flip(-1) * sign, K_flip, image.flip(-1), neighbors=neighbors
     )
     assert torch.allclose(flipped, base.flip(-1), rtol=1e-12)
 
@@ -178,7 +177,7 @@ def test_module_matches_function():
     image = torch.rand(2, 3, 7, 9, generator=g)
     K = intrinsics(20.0, 30.0, 4.0, 3.0, torch.float32)
     normals = depth_to_normal(depth, K, image)
-    layer = NormalToDepth(alpha=5.0, neighbours=4, dilation=2, max_ratio=1.5)
-    expected = normal_to_depth(depth, normals, K, image, alpha=5.0, neighbours=4, dilation=2, max_ratio=1.5)
+    layer = NormalToDepth(alpha=5.0, neighbors=4, dilation=2, max_ratio=1.5)
+    expected = normal_to_depth(depth, normals, K, image, alpha=5.0, neighbors=4, dilation=2, max_ratio=1.5)
     assert torch.equal(layer(depth, normals, K, image), expected)
     assert "max_ratio=1.5" in repr(layer)

@@ -1,10 +1,9 @@
 import pytest
 import torch
-from helpers import angle_deg, intrinsics, plane_depth, unit
+from helpers import angle_deg, intrinsics, plane_depth, step_scene, unit
 from hypothesis import given
 from hypothesis import strategies as st
 from strategies import plane_scenes
-from test_depth_to_normal import step_scene
 
 from depthnormal import PlaneFitNormal, plane_fit_normal
 
@@ -44,8 +43,8 @@ def test_isotropic_window_has_finite_gradient_where_eigh_fails():
 
 
 def test_collinear_window_falls_back_to_the_reversed_ray():
-    # With a huge alpha and every neighbour a different colour, each window holds the
-    # centre point alone (weights underflow), which determines no plane.
+    # With a huge alpha and every neighbor a different color, each window holds the
+    # center point alone (weights underflow), which determines no plane.
     K = intrinsics(10.0, 10.0, 2.0, 2.0)
     depth = torch.full((1, 1, 4, 4), 2.0, dtype=torch.float64)
     image = torch.arange(16, dtype=torch.float64).view(1, 1, 4, 4) / 15

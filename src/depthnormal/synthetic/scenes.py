@@ -4,7 +4,7 @@ r"""The scene families: a static layout and a camera trajectory drawn from a see
 near the origin looking along +z, so the world is the OpenCV camera frame of a level
 camera at the start: x right, y down, z forward. Lights are fixed in this frame.
 
-**Camera poses.** A :class:`Trajectory` gives, per frame, the camera centre :math:`C`
+**Camera poses.** A :class:`Trajectory` gives, per frame, the camera center :math:`C`
 and the camera-to-world rotation :math:`R_{wc} = R_y(\psi) R_x(\theta) R_z(\rho)`
 (yaw :math:`\psi > 0` turns right, pitch :math:`\theta > 0` looks up, roll about
 the optical axis); :meth:`Trajectory.world_to_camera` returns
@@ -15,7 +15,7 @@ how many frames are rendered.
 **Families.**
 
 * ``street`` -- a KITTI-like drive: ground plane with asphalt noise and a dashed
-  centre line, kerbs (boxes), facades at varying setbacks with window grids, plain
+  center line, kerbs (boxes), facades at varying setbacks with window grids, plain
   plaster or storey bands, tall buildings behind, parked cars (body and cabin boxes,
   some at an angle, wheel cylinders), lamp posts and trees (cylinders, sphere crowns),
   all closed by a far backdrop of five unlit planes (sky and a hilly horizon) so no
@@ -45,8 +45,8 @@ from typing import TypeVar
 import torch
 from torch import Tensor
 
-from depthnormal.sfm.data.primitives import Box, Cylinder, Plane, Primitives, Shape, Sphere, rotation_about_y
-from depthnormal.sfm.data.textures import Lighting, Material, MaterialTable
+from depthnormal.synthetic.primitives import Box, Cylinder, Plane, Primitives, Shape, Sphere, rotation_about_y
+from depthnormal.synthetic.textures import Lighting, Material, MaterialTable
 
 __all__ = ["FAMILIES", "Scene", "Trajectory", "Wave", "make_scene"]
 
@@ -72,7 +72,7 @@ class Wave:
     Example:
         >>> sway = Wave((0.1, 0.0, 0.0), frequency=0.25, phase=0.0)  # x: 0, 0.1, 0, -0.1, ...
         >>> traj = Trajectory((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (sway,), (0.0, 0.0, 0.0), ())
-        >>> [round(x, 6) + 0.0 for x in traj.centres_and_angles(4)[0][:, 0].tolist()]
+        >>> [round(x, 6) + 0.0 for x in traj.centers_and_angles(4)[0][:, 0].tolist()]
         [0.0, 0.1, 0.0, -0.1]
     """
 
@@ -83,12 +83,12 @@ class Wave:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Camera centre and orientation as constants, drifts and sinusoids of the frame index.
+    """Camera center and orientation as constants, drifts and sinusoids of the frame index.
 
     Attributes:
-        position: centre at frame 0 before the waves, world frame (metres).
+        position: center at frame 0 before the waves, world frame (metres).
         velocity: constant drift per frame.
-        position_waves: sinusoids added to the centre.
+        position_waves: sinusoids added to the center.
         angles: ``(yaw, pitch, roll)`` in radians before the waves.
         angle_waves: sinusoids added to the angles.
 
@@ -105,18 +105,18 @@ class Trajectory:
     angles: tuple[float, float, float]
     angle_waves: tuple[Wave, ...]
 
-    def centres_and_angles(self, frames: int) -> tuple[Tensor, Tensor]:
-        """Camera centres and ``(yaw, pitch, roll)`` of frames ``0 .. frames - 1``.
+    def centers_and_angles(self, frames: int) -> tuple[Tensor, Tensor]:
+        """Camera centers and ``(yaw, pitch, roll)`` of frames ``0 .. frames - 1``.
 
         Args:
             frames: number of frames.
 
         Returns:
-            ``(centres (T, 3), angles (T, 3))`` float64.
+            ``(centers (T, 3), angles (T, 3))`` float64.
 
         Example:
             >>> traj = Trajectory((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (), (0.0, 0.0, 0.0), ())
-            >>> traj.centres_and_angles(3)[0][:, 2].tolist()
+            >>> traj.centers_and_angles(3)[0][:, 2].tolist()
             [0.0, 1.0, 2.0]
         """
         i = torch.arange(frames, dtype=torch.float64)[:, None]
@@ -148,13 +148,13 @@ class Trajectory:
             >>> traj.world_to_camera(2)[1, :3, 3].tolist()
             [0.0, 0.0, -1.0]
         """
-        centres, angles = self.centres_and_angles(frames)
+        centers, angles = self.centers_and_angles(frames)
         yaw, pitch, roll = angles.unbind(-1)
         R_wc = _rot_y(yaw) @ _rot_x(pitch) @ _rot_z(roll)
         out = torch.eye(4, dtype=torch.float64).repeat(frames, 1, 1)
         R = R_wc.transpose(-1, -2)
         out[:, :3, :3] = R
-        out[:, :3, 3] = -(R @ centres[..., None])[..., 0]
+        out[:, :3, 3] = -(R @ centers[..., None])[..., 0]
         return out
 
 
@@ -276,7 +276,7 @@ class _Draw:
     def angle(self) -> float:
         return self.uniform(0.0, 2 * math.pi)
 
-    def colour(self, base: Sequence[float], jitter: float = 0.05) -> tuple[float, float, float]:
+    def color(self, base: Sequence[float], jitter: float = 0.05) -> tuple[float, float, float]:
         r, g, b = (min(1.0, max(0.0, c + self.uniform(-jitter, jitter))) for c in base)
         return (r, g, b)
 
@@ -300,7 +300,7 @@ class _Builder:
 # street
 # ----------------------------------------------------------------------------------------------
 
-_FACADE_COLOURS = (
+_FACADE_COLORS = (
     (0.78, 0.72, 0.62),
     (0.62, 0.33, 0.25),
     (0.56, 0.57, 0.6),
@@ -310,7 +310,7 @@ _FACADE_COLOURS = (
     (0.7, 0.74, 0.66),
 )
 _GLASS = ((0.14, 0.17, 0.22), (0.26, 0.31, 0.36), (0.2, 0.22, 0.2))
-_CAR_COLOURS = (
+_CAR_COLORS = (
     (0.72, 0.1, 0.1),
     (0.15, 0.25, 0.62),
     (0.9, 0.9, 0.9),
@@ -322,13 +322,13 @@ _CAR_COLOURS = (
 
 
 def _facade_material(draw: _Draw) -> Material:
-    colour = draw.colour(draw.pick(_FACADE_COLOURS))
+    color = draw.color(draw.pick(_FACADE_COLORS))
     style = draw.integer(0, 3)
     seed = draw.seed()
-    if style <= 1:  # window grid: colour edges on a planar face
+    if style <= 1:  # window grid: color edges on a planar face
         return Material(
-            colour,
-            accent=draw.colour(draw.pick(_GLASS), 0.03),
+            color,
+            accent=draw.color(draw.pick(_GLASS), 0.03),
             pattern="grid",
             frequency=(1.0 / draw.uniform(2.2, 4.0), 0.0),
             duty=draw.uniform(0.3, 0.6),
@@ -342,8 +342,8 @@ def _facade_material(draw: _Draw) -> Material:
         )
     if style == 2:  # storey bands
         return Material(
-            colour,
-            accent=draw.colour(colour, 0.2),
+            color,
+            accent=draw.color(color, 0.2),
             pattern="stripes",
             frequency=(0.0, 1.0 / draw.uniform(2.8, 3.6)),
             duty=draw.uniform(0.15, 0.3),
@@ -352,7 +352,7 @@ def _facade_material(draw: _Draw) -> Material:
             seed=seed,
         )
     return Material(  # plain plaster: low texture
-        colour,
+        color,
         noise=draw.uniform(0.02, 0.05),
         noise_frequency=draw.uniform(0.2, 0.6),
         gradient=(0.0, draw.uniform(-0.01, 0.01)),
@@ -371,10 +371,10 @@ def _street_segment(b: _Builder, draw: _Draw, z0: float, h: float, road: float, 
             depth = draw.uniform(8.0, 14.0)
             height = draw.uniform(5.0, 20.0)
             inner = road + walk + setback
-            centre = (side * (inner + depth / 2), h - height / 2, z + length / 2)
+            center = (side * (inner + depth / 2), h - height / 2, z + length / 2)
             rotation = rotation_about_y(draw.uniform(-0.2, 0.2)) if draw.chance(0.15) else None
             b.add(
-                "facade", Box(centre, (depth / 2, height / 2, length / 2), rotation), _facade_material(draw)
+                "facade", Box(center, (depth / 2, height / 2, length / 2), rotation), _facade_material(draw)
             )
             z += length + (0.0 if draw.chance(0.5) else draw.uniform(1.0, 6.0))
         if draw.chance(0.5):  # a tall building further back
@@ -402,7 +402,7 @@ def _street_segment(b: _Builder, draw: _Draw, z0: float, h: float, road: float, 
             b.add(
                 "pole",
                 Cylinder((x, h - height / 2, draw.uniform(z0, z1)), draw.uniform(0.07, 0.12), height / 2),
-                Material(draw.colour((0.45, 0.46, 0.48)), noise=0.04, noise_frequency=4.0, seed=draw.seed()),
+                Material(draw.color((0.45, 0.46, 0.48)), noise=0.04, noise_frequency=4.0, seed=draw.seed()),
             )
         for _ in range(draw.integer(0, 2)):
             x = side * (road + walk * draw.uniform(0.4, 0.7))
@@ -413,7 +413,7 @@ def _street_segment(b: _Builder, draw: _Draw, z0: float, h: float, road: float, 
                 "trunk",
                 Cylinder((x, h - trunk / 2, zt), draw.uniform(0.12, 0.22), trunk / 2),
                 Material(
-                    draw.colour((0.36, 0.26, 0.16)),
+                    draw.color((0.36, 0.26, 0.16)),
                     pattern="stripes",
                     accent=(0.22, 0.16, 0.1),
                     frequency=(draw.uniform(6.0, 12.0), 0.0),
@@ -427,7 +427,7 @@ def _street_segment(b: _Builder, draw: _Draw, z0: float, h: float, road: float, 
                 "crown",
                 Sphere((x, h - trunk - 0.6 * radius, zt), radius),
                 Material(
-                    draw.colour((0.22, 0.42, 0.16)),
+                    draw.color((0.22, 0.42, 0.16)),
                     noise=draw.uniform(0.35, 0.55),
                     noise_frequency=draw.uniform(1.5, 3.0),
                     seed=draw.seed(),
@@ -441,7 +441,7 @@ def _car(
     x, z = xz
     rotation = rotation_about_y(yaw)
     paint = Material(
-        draw.colour(draw.pick(_CAR_COLOURS), 0.04), noise=0.03, noise_frequency=1.0, seed=draw.seed()
+        draw.color(draw.pick(_CAR_COLORS), 0.04), noise=0.03, noise_frequency=1.0, seed=draw.seed()
     )
     body_bottom, body_top = h - 0.28, h - draw.uniform(0.85, 1.0)
     b.add(
@@ -456,11 +456,11 @@ def _car(
     cabin_top = h - draw.uniform(1.4, 1.55)
     cabin_len = length * draw.uniform(0.45, 0.6)
     shift = draw.uniform(-0.1, 0.15) * length
-    cabin_centre = (x + math.sin(yaw) * shift, (body_top + cabin_top) / 2, z + math.cos(yaw) * shift)
+    cabin_center = (x + math.sin(yaw) * shift, (body_top + cabin_top) / 2, z + math.cos(yaw) * shift)
     b.add(
         "car",
-        Box(cabin_centre, (width * 0.44, (body_top - cabin_top) / 2, cabin_len / 2), rotation),
-        Material(draw.colour(draw.pick(_GLASS), 0.02), noise=0.05, noise_frequency=2.0, seed=draw.seed()),
+        Box(cabin_center, (width * 0.44, (body_top - cabin_top) / 2, cabin_len / 2), rotation),
+        Material(draw.color(draw.pick(_GLASS), 0.02), noise=0.05, noise_frequency=2.0, seed=draw.seed()),
     )
     # Two wheel pairs: cylinders across the car (cylinder y axis turned onto the car's x axis).
     axle = rotation_about_y(yaw)
@@ -486,7 +486,7 @@ def _car(
 
 def _backdrop(b: _Builder, draw: _Draw, h: float, z_far: float, z_back: float, x_far: float) -> None:
     """Five unlit planes closing the street: a sky ceiling and four walls with a hilly horizon."""
-    sky = draw.colour((0.56, 0.72, 0.92), 0.04)
+    sky = draw.color((0.56, 0.72, 0.92), 0.04)
     b.add(
         "sky",
         Plane((0.0, 1.0, 0.0), -80.0),
@@ -505,8 +505,8 @@ def _backdrop(b: _Builder, draw: _Draw, h: float, z_far: float, z_back: float, x
             name,
             Plane(normal, offset, s_axis),
             Material(
-                draw.colour((0.62, 0.76, 0.93), 0.03),
-                accent=draw.colour((0.32, 0.42, 0.3), 0.05),
+                draw.color((0.62, 0.76, 0.93), 0.03),
+                accent=draw.color((0.32, 0.42, 0.3), 0.05),
                 pattern="stripes",
                 frequency=(0.0, 1.0 / period),
                 duty=(top + h + 50.0) / period,
@@ -564,7 +564,7 @@ def _street(seed: int, frames: int) -> tuple[_Builder, Lighting, Trajectory]:
         "ground",
         Plane((0.0, -1.0, 0.0), -h, (1.0, 0.0, 0.0)),
         Material(
-            draw.colour((0.33, 0.33, 0.35), 0.03),
+            draw.color((0.33, 0.33, 0.35), 0.03),
             accent=(0.9, 0.9, 0.84),
             pattern="grid",
             frequency=(1.0 / 1000.0, 0.0),  # one line 0.15 m wide at x = 0 ...
@@ -587,8 +587,8 @@ def _street(seed: int, frames: int) -> tuple[_Builder, Lighting, Trajectory]:
                 (30.0, kerb / 2 + 0.25, length / 2),
             ),
             Material(
-                draw.colour((0.62, 0.6, 0.57), 0.03),
-                accent=draw.colour((0.48, 0.46, 0.44), 0.02),
+                draw.color((0.62, 0.6, 0.57), 0.03),
+                accent=draw.color((0.48, 0.46, 0.44), 0.02),
                 pattern="checks",
                 frequency=(1.0 / draw.uniform(0.4, 0.8), 0.0),
                 frequency_2=(0.0, 1.0 / draw.uniform(0.4, 0.8)),
@@ -621,15 +621,15 @@ _FABRIC = ((0.3, 0.35, 0.5), (0.55, 0.25, 0.22), (0.35, 0.45, 0.32), (0.5, 0.48,
 
 
 def _wall_material(draw: _Draw, floor_t: float) -> Material:
-    """A wall: paint (low texture), wallpaper stripes, or paint with posters (colour edges)."""
-    colour = draw.colour(draw.pick(_PAINT), 0.03)
+    """A wall: paint (low texture), wallpaper stripes, or paint with posters (color edges)."""
+    color = draw.color(draw.pick(_PAINT), 0.03)
     style = draw.integer(0, 2)
     if style == 0:
-        return Material(colour, noise=0.02, noise_frequency=0.5, seed=draw.seed())
+        return Material(color, noise=0.02, noise_frequency=0.5, seed=draw.seed())
     if style == 1:
         return Material(
-            colour,
-            accent=draw.colour(colour, 0.12),
+            color,
+            accent=draw.color(color, 0.12),
             pattern="stripes",
             frequency=(1.0 / draw.uniform(0.12, 0.35), 0.0),
             duty=draw.uniform(0.3, 0.6),
@@ -641,8 +641,8 @@ def _wall_material(draw: _Draw, floor_t: float) -> Material:
     tall = draw.uniform(0.5, 1.0)
     period = 10.0
     return Material(
-        colour,
-        accent=draw.colour(draw.pick(_FABRIC + _WOOD), 0.1),
+        color,
+        accent=draw.color(draw.pick(_FABRIC + _WOOD), 0.1),
         pattern="grid",
         frequency=(1.0 / draw.uniform(1.6, 3.0), 0.0),
         duty=draw.uniform(0.25, 0.45),
@@ -657,10 +657,10 @@ def _wall_material(draw: _Draw, floor_t: float) -> Material:
 
 
 def _wood(draw: _Draw) -> Material:
-    colour = draw.colour(draw.pick(_WOOD), 0.04)
+    color = draw.color(draw.pick(_WOOD), 0.04)
     return Material(
-        colour,
-        accent=tuple(0.75 * c for c in colour),
+        color,
+        accent=tuple(0.75 * c for c in color),
         pattern="stripes",
         frequency=(1.0 / draw.uniform(0.08, 0.2), 0.0),
         duty=draw.uniform(0.1, 0.3),
@@ -694,8 +694,8 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
         floor = _wood(draw)
     else:
         floor = Material(
-            draw.colour((0.8, 0.78, 0.74), 0.05),
-            accent=draw.colour((0.35, 0.33, 0.32), 0.05),
+            draw.color((0.8, 0.78, 0.74), 0.05),
+            accent=draw.color((0.35, 0.33, 0.32), 0.05),
             pattern="checks",
             frequency=(1.0 / draw.uniform(0.3, 0.6), 0.0),
             frequency_2=(0.0, 1.0 / draw.uniform(0.3, 0.6)),
@@ -707,7 +707,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
     b.add(
         "ceiling",
         Plane((0.0, 1.0, 0.0), ceiling, (1.0, 0.0, 0.0)),
-        Material(draw.colour((0.92, 0.92, 0.9), 0.02), noise=0.015, noise_frequency=0.5, seed=draw.seed()),
+        Material(draw.color((0.92, 0.92, 0.9), 0.02), noise=0.015, noise_frequency=0.5, seed=draw.seed()),
     )
 
     near = 1.4  # nothing stands closer than this in front of the start position
@@ -719,7 +719,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
             material = (
                 _wood(draw)
                 if draw.chance(0.5)
-                else Material(draw.colour(draw.pick(_PAINT), 0.1), noise=0.03, seed=draw.seed())
+                else Material(draw.color(draw.pick(_PAINT), 0.1), noise=0.03, seed=draw.seed())
             )
             b.add(
                 "cabinet",
@@ -728,15 +728,15 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
                 ),
                 material,
             )
-        # A picture: a thin box on the wall (a small depth edge and a colour edge).
+        # A picture: a thin box on the wall (a small depth edge and a color edge).
         pw, ph = draw.uniform(0.4, 1.0), draw.uniform(0.3, 0.8)
         zc = draw.uniform(max(z_back + 1.0, 0.5), z_far - 0.8)
         b.add(
             "picture",
             Box((x_wall - side * 0.02, -draw.uniform(0.0, 0.6), zc), (0.02, ph / 2, pw / 2)),
             Material(
-                draw.colour(draw.pick(_FABRIC), 0.15),
-                accent=draw.colour((0.9, 0.85, 0.7), 0.1),
+                draw.color(draw.pick(_FABRIC), 0.15),
+                accent=draw.color((0.9, 0.85, 0.7), 0.1),
                 pattern="checks",
                 frequency=(1.0 / draw.uniform(0.1, 0.3), 0.0),
                 frequency_2=(0.0, 1.0 / draw.uniform(0.1, 0.3)),
@@ -750,8 +750,8 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
         sw, sd = draw.uniform(1.5, 2.2), draw.uniform(0.75, 0.9)
         sx = draw.uniform(x_left + sw / 2 + 0.7, max(x_left + sw / 2 + 0.7, x_right - sw / 2 - 0.7))
         fabric = Material(
-            draw.colour(draw.pick(_FABRIC), 0.05),
-            accent=draw.colour(draw.pick(_FABRIC), 0.05),
+            draw.color(draw.pick(_FABRIC), 0.05),
+            accent=draw.color(draw.pick(_FABRIC), 0.05),
             pattern="checks",
             frequency=(1.0 / draw.uniform(0.15, 0.4), 0.0),
             frequency_2=(0.0, 1.0 / draw.uniform(0.15, 0.4)),
@@ -788,8 +788,8 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
             rotation_about_y(draw.uniform(-0.5, 0.5)),
         ),
         Material(
-            draw.colour(draw.pick(_FABRIC), 0.1),
-            accent=draw.colour((0.85, 0.8, 0.7), 0.1),
+            draw.color(draw.pick(_FABRIC), 0.1),
+            accent=draw.color((0.85, 0.8, 0.7), 0.1),
             pattern="stripes",
             frequency=(1.0 / draw.uniform(0.1, 0.3), draw.uniform(-1.0, 1.0)),
             duty=draw.uniform(0.2, 0.5),
@@ -808,7 +808,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
             _wood(draw)
             if draw.chance(0.5)
             else Material(
-                draw.colour(draw.pick(_FABRIC + _PAINT), 0.1),
+                draw.color(draw.pick(_FABRIC + _PAINT), 0.1),
                 noise=0.06,
                 noise_frequency=3.0,
                 seed=draw.seed(),
@@ -825,7 +825,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
                     rotation_about_y(draw.uniform(-0.8, 0.8)),
                 ),
                 Material(
-                    draw.colour(draw.pick(_CAR_COLOURS), 0.05),
+                    draw.color(draw.pick(_CAR_COLORS), 0.05),
                     noise=0.04,
                     noise_frequency=2.0,
                     seed=draw.seed(),
@@ -837,7 +837,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
         "ball",
         Sphere((draw.uniform(x_left + 0.5, x_right - 0.5), h - r, draw.uniform(near + 0.3, z_far - 0.5)), r),
         Material(
-            draw.colour(draw.pick(_CAR_COLOURS), 0.05),
+            draw.color(draw.pick(_CAR_COLORS), 0.05),
             accent=(0.95, 0.95, 0.95),
             pattern="stripes",
             frequency=(draw.uniform(1.0, 3.0), 0.0),
@@ -848,7 +848,7 @@ def _room(seed: int) -> tuple[_Builder, Lighting, Trajectory]:
         ),
     )
     cx, cz = draw.uniform(x_left + 0.4, x_right - 0.4), draw.uniform(near + 0.3, z_far - 0.4)
-    metal = Material(draw.colour((0.6, 0.6, 0.62), 0.1), noise=0.04, noise_frequency=3.0, seed=draw.seed())
+    metal = Material(draw.color((0.6, 0.6, 0.62), 0.1), noise=0.04, noise_frequency=3.0, seed=draw.seed())
     if draw.chance(0.5):
         cr, ch = draw.uniform(0.15, 0.3), draw.uniform(0.35, 0.7)
         b.add("bin", Cylinder((cx, h - ch / 2, cz), cr, ch / 2), metal)

@@ -1,7 +1,7 @@
 r"""The depth-to-normal layer (Yang et al., AAAI 2018, Eq. 4-5).
 
 For pixel :math:`i` with back-projected point :math:`\phi(i) = D(i)\,K^{-1}[u, v, 1]^T`
-and a set :math:`\mathcal{P}` of neighbour pairs :math:`(p_0, p_1)`, the paper's
+and a set :math:`\mathcal{P}` of neighbor pairs :math:`(p_0, p_1)`, the paper's
 normal is
 
 .. math::
@@ -26,7 +26,7 @@ per pixel,
 
 and :math:`f_x f_y\, n = (-f_x \tilde P,\; f_y \tilde Q,\;
 (u - c_x)\tilde P - (v - c_y)\tilde Q + \tilde S)`. The layer therefore never forms
-3-vectors per neighbour: it is a few dozen fused-friendly scalar map operations,
+3-vectors per neighbor: it is a few dozen fused-friendly scalar map operations,
 and its differences :math:`\Delta` are taken before any product, so planes stay
 exact in float32. Two facts follow from the expansion:
 
@@ -38,16 +38,16 @@ exact in float32. Two facts follow from the expansion:
   product is a positive multiple of the plane normal and the result is exact for
   any weights, at every pixel, borders included.
 
-**Pairs.** ``neighbours=8`` uses the paper's four perpendicular pairs, each of the
-8 neighbours once: (down, right), (up, left), (up-left, down-left),
-(down-right, up-right). ``neighbours=4`` uses the four quadrant pairs (down, right),
+**Pairs.** ``neighbors=8`` uses the paper's four perpendicular pairs, each of the
+8 neighbors once: (down, right), (up, left), (up-left, down-left),
+(down-right, up-right). ``neighbors=4`` uses the four quadrant pairs (down, right),
 (right, up), (up, left), (left, down); with uniform weights in the interior their
 sum equals the central-difference normal :math:`(\phi_r - \phi_l) \times
 (\phi_d - \phi_u)` up to sign. At the border, pairs with a member outside the image
 are dropped, and in that border band (the outer ``dilation`` pixels) the two quadrant
 pairs the paper's set lacks, (right, up) and (left, down), are added where complete.
 This matters twice: the top-right and bottom-left corners have no complete paper
-pair at all, and a border pixel beside a colour edge would otherwise keep a single
+pair at all, and a border pixel beside a color edge would otherwise keep a single
 pair, which may cross the edge, so no edge weight could discount it. The interior
 uses exactly the paper's four pairs.
 
@@ -85,7 +85,7 @@ from depthnormal.geometry._stencil import (
     shift,
     shifted_exp_weights,
 )
-from depthnormal.geometry.camera import _centred_coordinates, intrinsics_parameters
+from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 
 __all__ = ["DEFAULT_ALPHA", "DepthToNormal", "depth_to_normal"]
 
@@ -143,10 +143,10 @@ def depth_to_normal(
     image: Tensor | None = None,
     *,
     alpha: float = DEFAULT_ALPHA,
-    neighbours: int = 8,
+    neighbors: int = 8,
     dilation: int = 1,
 ) -> Tensor:
-    r"""Surface normals from a depth map by weighted neighbour cross products.
+    r"""Surface normals from a depth map by weighted neighbor cross products.
 
     The paper's depth-to-normal layer (Eq. 4-5); see the module documentation for
     the pairs, the border rule and how it is computed.
@@ -165,8 +165,8 @@ def depth_to_normal(
             :math:`\exp(-\alpha\,\mathrm{mean}_c|I(j) - I(i)|)` come from it. Without an
             image the weights are uniform.
         alpha: edge-weight sharpness; ``0`` turns edge-awareness off.
-        neighbours: ``8`` (the paper's four pairs) or ``4`` (the quadrant pairs).
-        dilation: neighbour distance in pixels.
+        neighbors: ``8`` (the paper's four pairs) or ``4`` (the quadrant pairs).
+        dilation: neighbor distance in pixels.
 
     Returns:
         Unit normals ``(B, 3, H, W)``, channel order ``(x, y, z)``, dtype of ``depth``.
@@ -187,10 +187,10 @@ def depth_to_normal(
     """
     depth = check_depth(depth)
     check_positive_int(dilation, "dilation")
-    check_choice(neighbours, "neighbours", (4, 8))
+    check_choice(neighbors, "neighbors", (4, 8))
     alpha = check_alpha(alpha)
     batch, _, height, width = depth.shape
-    # Every pixel needs a horizontal and a vertical neighbour inside the image.
+    # Every pixel needs a horizontal and a vertical neighbor inside the image.
     if height < 2 * dilation or width < 2 * dilation:
         raise ValueError(
             f"depth must be at least {2 * dilation}x{2 * dilation} pixels for dilation="
@@ -210,7 +210,7 @@ def depth_to_normal(
             height, width, pair[1], device, dilation
         )
 
-    if neighbours == 8:
+    if neighbors == 8:
         pairs = _PAPER_PAIRS + _CORNER_PAIRS
         masks = [pair_inside(pair) for pair in pairs]
         interior = masks[0] & masks[1] & masks[2] & masks[3]
@@ -228,20 +228,20 @@ def depth_to_normal(
     channels = 1 if image is None else image.shape[1]
     weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
 
-    neighbour: dict[Offset, Tensor] = {}
+    neighbor: dict[Offset, Tensor] = {}
     step: dict[Offset, Tensor] = {}
     for pair in pairs:
         for o in pair:
-            if o not in neighbour:
+            if o not in neighbor:
                 # Zero outside the image, where the pair masks zero the weights.
-                neighbour[o] = shift(d, o, dilation)
-                step[o] = neighbour[o] - d
+                neighbor[o] = shift(d, o, dilation)
+                step[o] = neighbor[o] - d
 
     s = dilation
     p_sum = q_sum = s_sum = None
     for (o0, o1), w in zip(pairs, weights, strict=True):
         (du0, dv0), (du1, dv1) = o0, o1
-        d0, d1 = neighbour[o0], neighbour[o1]
+        d0, d1 = neighbor[o0], neighbor[o1]
         a = w * step[o0] * d1  # w * Delta_0 * D_1
         b = w * d0 * step[o1]  # w * D_0 * Delta_1
         p_sum = _accumulate(p_sum, _combine(a, dv1 * s, b, -dv0 * s))
@@ -252,7 +252,7 @@ def depth_to_normal(
         raise RuntimeError("internal error: a pair table without x, y or area terms")
 
     fx, fy, _, _ = intrinsics_parameters(k)
-    u_c, v_c = _centred_coordinates(k, height, width)
+    u_c, v_c = _centered_coordinates(k, height, width)
     n_x = -fx * p_sum
     n_y = fy * q_sum
     n_z = u_c * p_sum - v_c * q_sum + s_sum
@@ -268,8 +268,8 @@ class DepthToNormal(nn.Module):
 
     Args:
         alpha: edge-weight sharpness; ``0`` turns edge-awareness off.
-        neighbours: ``8`` or ``4``.
-        dilation: neighbour distance in pixels.
+        neighbors: ``8`` or ``4``.
+        dilation: neighbor distance in pixels.
 
     Shape:
         - depth: ``(B, 1, H, W)``; intrinsics: ``(3, 3)`` or ``(B, 3, 3)``;
@@ -283,11 +283,11 @@ class DepthToNormal(nn.Module):
         torch.Size([2, 3, 6, 8])
     """
 
-    def __init__(self, alpha: float = DEFAULT_ALPHA, neighbours: int = 8, dilation: int = 1) -> None:
+    def __init__(self, alpha: float = DEFAULT_ALPHA, neighbors: int = 8, dilation: int = 1) -> None:
         super().__init__()
         self.alpha = check_alpha(alpha)
-        check_choice(neighbours, "neighbours", (4, 8))
-        self.neighbours = neighbours
+        check_choice(neighbors, "neighbors", (4, 8))
+        self.neighbors = neighbors
         self.dilation = check_positive_int(dilation, "dilation")
 
     def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
@@ -297,10 +297,10 @@ class DepthToNormal(nn.Module):
             intrinsics,
             image,
             alpha=self.alpha,
-            neighbours=self.neighbours,
+            neighbors=self.neighbors,
             dilation=self.dilation,
         )
 
     def extra_repr(self) -> str:
         """The options, for ``repr``."""
-        return f"alpha={self.alpha}, neighbours={self.neighbours}, dilation={self.dilation}"
+        return f"alpha={self.alpha}, neighbors={self.neighbors}, dilation={self.dilation}"

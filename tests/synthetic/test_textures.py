@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from depthnormal.sfm.data.textures import Lighting, Material, MaterialTable, albedo, shade
+from depthnormal.synthetic.textures import Lighting, Material, MaterialTable, albedo, shade
 
 D = torch.float64
 
@@ -26,13 +26,13 @@ def grid(n=200, extent=4.0):
     return torch.meshgrid(x, x, indexing="ij")
 
 
-def test_plain_material_is_its_colour():
+def test_plain_material_is_its_color():
     s, t = grid(20)
     a = sample(Material((0.2, 0.4, 0.6), noise=0.0), s, t)
     assert torch.allclose(a, torch.tensor([0.2, 0.4, 0.6], dtype=D).expand_as(a))
 
 
-def test_stripes_are_sharp_two_colour_square_waves():
+def test_stripes_are_sharp_two_color_square_waves():
     m = Material(
         (0.1, 0.1, 0.1), accent=(0.9, 0.8, 0.7), pattern="stripes", frequency=(1.0, 0.0), duty=0.25, noise=0.0
     )
@@ -64,7 +64,7 @@ def test_noise_varies_deterministically_per_face_and_stays_in_range():
     assert (a0 - a1).abs().mean().item() > 0.03  # another face reads other noise
     assert a0.min().item() >= 0.0
     assert a0.max().item() <= 1.0
-    # Value noise is continuous: neighbouring samples 2 cm apart differ little.
+    # Value noise is continuous: neighboring samples 2 cm apart differ little.
     step = 4.0 / 199
     diff = (a0.view(200, 200, 3)[1:] - a0.view(200, 200, 3)[:-1]).abs().max().item()
     assert diff < 0.4 * 2 * 2.0 * 7.3 * step * 1.5 + 1e-9
@@ -100,7 +100,7 @@ def test_shade_is_lambertian_with_ambient_and_unlit():
 def test_material_checks():
     with pytest.raises(ValueError, match="pattern"):
         Material((0.5, 0.5, 0.5), pattern="dots")
-    with pytest.raises(ValueError, match="colour"):
+    with pytest.raises(ValueError, match="color"):
         Material((1.5, 0.5, 0.5))
     with pytest.raises(ValueError, match="duty"):
         Material((0.5, 0.5, 0.5), duty=1.0)

@@ -116,7 +116,7 @@ def test_check_rigid_rejects(bad):
         check_rigid(bad)
 
 
-def test_bad_parametrisation_and_shapes():
+def test_bad_parametrization_and_shapes():
     with pytest.raises(ValueError, match="rotation"):
         pose_vec_to_matrix(torch.zeros(1, 6), "quaternion")
     with pytest.raises(ValueError, match="vec"):

@@ -16,14 +16,14 @@ SfMLearner / Monodepth evaluation tools): a Velodyne point :math:`X` maps to
 :math:`(p_0 / p_2, p_1 / p_2)` and the depth is the third homogeneous coordinate
 :math:`p_2` (the z of the rectified camera 0, which equals camera ``c``'s z when
 ``P_rect[2, 3] = 0``). :func:`project_velodyne` drops points with :math:`p_2 \le 0`
-and points outside the image, rounds to the nearest pixel centre (pixel centres at
+and points outside the image, rounds to the nearest pixel center (pixel centers at
 integers, the library's convention) and keeps the nearest point where several land on
 one pixel. ``legacy=True`` instead reproduces the public export scripts exactly:
 points with Velodyne ``x < 0`` are dropped first, the pixel index is
 ``round(u) - 1`` (their comment: "to get the exact same value as KITTI matlab code"),
 and negative depths are zeroed at the end. The next stage's Eigen-split evaluation
 chooses which one to use and says why; fixtures written by
-:mod:`depthnormal.sfm.data.writers` round-trip exactly with the default.
+:mod:`depthnormal.synthetic.export` round-trip exactly with the default.
 
 Arrays here are numpy (file data); :func:`project_velodyne` also accepts tensors.
 """
@@ -152,7 +152,7 @@ def read_kitti_calibration(calib_dir: str | os.PathLike, camera: int = 2) -> Kit
 
     Args:
         calib_dir: the folder holding both files (e.g. ``<root>/2011_09_26``).
-        camera: camera index 0-3 (2 is the left colour camera).
+        camera: camera index 0-3 (2 is the left color camera).
 
     Returns:
         The calibration.
@@ -259,7 +259,7 @@ def project_velodyne(
 
     Conventions:
         Velodyne frame x forward, y left, z up; depth is the third homogeneous coordinate
-        of the projection; pixel centres at integer coordinates (default).
+        of the projection; pixel centers at integer coordinates (default).
 
     Args:
         points: ``(N, 3)`` or ``(N, 4)`` Velodyne-frame points (a 4th column is ignored).

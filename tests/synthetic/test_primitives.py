@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from depthnormal.geometry import euler_to_rotation_matrix
-from depthnormal.sfm.data.primitives import (
+from depthnormal.synthetic.primitives import (
     KIND_BOX,
     KIND_CYLINDER,
     KIND_PLANE,
@@ -81,13 +81,13 @@ def test_box_face_coordinates_are_fixed_to_the_surface():
 def test_rotated_box_equals_aligned_box_in_its_frame():
     g = torch.Generator().manual_seed(0)
     R = euler_to_rotation_matrix(torch.tensor([0.3, -0.5, 0.8], dtype=D))
-    centre, half = torch.tensor([0.5, -0.3, 6.0], dtype=D), (1.0, 0.6, 1.4)
-    rotated = Primitives.from_shapes([Box(centre.tolist(), half, R.tolist())])
+    center, half = torch.tensor([0.5, -0.3, 6.0], dtype=D), (1.0, 0.6, 1.4)
+    rotated = Primitives.from_shapes([Box(center.tolist(), half, R.tolist())])
     aligned = Primitives.from_shapes([Box((0.0, 0.0, 0.0), half)])
     d = torch.randn(500, 3, generator=g, dtype=D) * torch.tensor([0.3, 0.3, 1.0], dtype=D)
     d[:, 2] = d[:, 2].abs() + 1.0
     a = cast_rays(rotated, ORIGIN, d)
-    b = cast_rays(aligned, R.T @ (ORIGIN - centre), d @ R)
+    b = cast_rays(aligned, R.T @ (ORIGIN - center), d @ R)
     assert int((a.primitive >= 0).sum()) > 100
     assert torch.equal(a.primitive, b.primitive)
     assert torch.allclose(a.t, b.t, atol=1e-10)

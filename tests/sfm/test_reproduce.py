@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def load_reproduce():
@@ -16,8 +16,20 @@ def load_reproduce():
 
 
 def fake_metrics(abs_rel: float, normal_median: float) -> dict[str, float]:
-    keys = ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3", "normal_mean", "normal_median",
-            "normal_within_11.25", "normal_within_22.5", "normal_within_30")  # fmt: skip
+    keys = (
+        "abs_rel",
+        "sq_rel",
+        "rmse",
+        "rmse_log",
+        "a1",
+        "a2",
+        "a3",
+        "normal_mean",
+        "normal_median",
+        "normal_within_11.25",
+        "normal_within_22.5",
+        "normal_within_30",
+    )
     values = dict.fromkeys(keys, 0.5)
     values.update(abs_rel=abs_rel, normal_median=normal_median)
     return values
@@ -41,17 +53,17 @@ def test_summary_tables_average_over_seeds_and_time_the_full_model():
         }
         for seed in (0, 1)
     }
-    tables, summary = rep.summarise({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
+    tables, summary = rep.summarize({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
     assert "| Ours (full) | 0.105 ± 0.007 |" in tables  # mean and sample std of 0.10, 0.11
     assert "alpha = 10.0" in tables
     assert "alpha = 25.5" in tables
     # The full model first reaches the baseline's final validation Abs Rel (0.4) at step 20.
     assert summary["street"]["steps_to_reach_baseline_final"] == {"full": 20, "baseline": 20}
-    rst, _ = rep.summarise({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)"}, fmt="rst")
+    rst, _ = rep.summarize({"street": by_seed}, {"10.0": "Ours (d-n alpha = 10)"}, fmt="rst")
     assert ".. list-table::" in rst
     assert "     - 0.105 ± 0.007" in rst
     # Tables rebuilt from the JSON summary alone are the same tables.
-    again, _ = rep.summarise(rep.from_summary(summary), {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
+    again, _ = rep.summarize(rep.from_summary(summary), {"10.0": "Ours (d-n alpha = 10)", "25.5": rep.FULL})
     assert again == tables
 
 

@@ -16,15 +16,15 @@ def _inputs(seed, b=1, h=5, w=6):
 K = intrinsics(6.0, 5.0, 2.3, 1.8)
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
+@pytest.mark.parametrize("neighbors", [4, 8])
 @pytest.mark.parametrize("dilation", [1, 2])
 @pytest.mark.parametrize("alpha", [0.0, 5.0])
-def test_depth_to_normal_gradcheck_small_all_pixels(neighbours, dilation, alpha):
-    depth, image = _inputs(neighbours + dilation)
+def test_depth_to_normal_gradcheck_small_all_pixels(neighbors, dilation, alpha):
+    depth, image = _inputs(neighbors + dilation)
     depth.requires_grad_(True)
 
     def f(d):
-        return depth_to_normal(d, K, image, alpha=alpha, neighbours=neighbours, dilation=dilation)
+        return depth_to_normal(d, K, image, alpha=alpha, neighbors=neighbors, dilation=dilation)
 
     assert gradcheck(f, (depth,))
 
@@ -39,8 +39,8 @@ def test_depth_to_normal_gradcheck_2x1x24x32():
 def test_depth_to_normal_gradgradcheck():
     depth, image = _inputs(1, 1, 4, 5)
     depth.requires_grad_(True)
-    for neighbours in (4, 8):
-        f = lambda d, n=neighbours: depth_to_normal(d, K, image, neighbours=n)  # noqa: E731
+    for neighbors in (4, 8):
+        f = lambda d, n=neighbors: depth_to_normal(d, K, image, neighbors=n)  # noqa: E731
         assert gradgradcheck(f, (depth,))
 
 
@@ -74,10 +74,10 @@ def test_depth_to_normal_gradcheck_near_degenerate(case):
     assert gradcheck(lambda d: depth_to_normal(d, Kc, image, alpha=alpha), (depth,))
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
+@pytest.mark.parametrize("neighbors", [4, 8])
 @pytest.mark.parametrize("detach", [False, True])
-def test_normal_to_depth_gradcheck_depth_and_normals(neighbours, detach):
-    depth, image = _inputs(3 + neighbours)
+def test_normal_to_depth_gradcheck_depth_and_normals(neighbors, detach):
+    depth, image = _inputs(3 + neighbors)
     normals = depth_to_normal(depth, K, image).detach()
     normals = normals + 0.05 * torch.randn(
         normals.shape, generator=torch.Generator().manual_seed(0), dtype=torch.float64
@@ -87,7 +87,7 @@ def test_normal_to_depth_gradcheck_depth_and_normals(neighbours, detach):
     inputs = (depth,) if detach else (depth, normals)
 
     def f(d, n=normals):
-        return normal_to_depth(d, n, K, image, neighbours=neighbours, detach_normals=detach)
+        return normal_to_depth(d, n, K, image, neighbors=neighbors, detach_normals=detach)
 
     assert gradcheck(f, inputs)
 
@@ -156,16 +156,16 @@ def test_gradients_finite(op, dtype, case):
 
 
 def test_flat_plane_normal_gradient_matches_closed_form():
-    # Fronto-parallel plane D = d0, pixel (3, 3) on the optical axis, 4 neighbours: raising
-    # the right neighbour by e gives the slope dz/dX = e * fx / (2 d0), so the camera-facing
-    # normal (slope, 0, -1) / |.| has dN_x/de = fx / (2 d0) and the left neighbour the negative.
+    # Fronto-parallel plane D = d0, pixel (3, 3) on the optical axis, 4 neighbors: raising
+    # the right neighbor by e gives the slope dz/dX = e * fx / (2 d0), so the camera-facing
+    # normal (slope, 0, -1) / |.| has dN_x/de = fx / (2 d0) and the left neighbor the negative.
     fx, fy, d0 = 10.0, 13.0, 2.0
     Kf = intrinsics(fx, fy, 3.0, 3.0)
     depth = torch.full((1, 1, 7, 7), d0, dtype=torch.float64, requires_grad=True)
-    n = depth_to_normal(depth, Kf, neighbours=4)
+    n = depth_to_normal(depth, Kf, neighbors=4)
     (grad,) = torch.autograd.grad(n[0, 0, 3, 3], depth)
     assert grad[0, 0, 3, 4].item() == pytest.approx(fx / (2 * d0), rel=1e-12)
     assert grad[0, 0, 3, 2].item() == pytest.approx(-fx / (2 * d0), rel=1e-12)
-    # N_x at the centre does not depend on the centre depth or the vertical neighbours.
+    # N_x at the center does not depend on the center depth or the vertical neighbors.
     assert grad[0, 0, 3, 3].item() == pytest.approx(0.0, abs=1e-12)
     assert grad[0, 0, 2, 3].item() == pytest.approx(0.0, abs=1e-12)

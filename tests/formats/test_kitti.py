@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from depthnormal.sfm.data.kitti_calib import (
+from depthnormal.formats.kitti import (
     KittiCalibration,
     format_calib_value,
     project_velodyne,
@@ -18,7 +18,7 @@ from depthnormal.sfm.data.kitti_calib import (
 P = np.array([[10.0, 0.0, 2.0, 0.0], [0.0, 10.0, 1.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
 
 
-def test_projection_rounds_to_the_nearest_pixel_centre_and_keeps_the_nearest_point():
+def test_projection_rounds_to_the_nearest_pixel_center_and_keeps_the_nearest_point():
     points = np.array(
         [
             [0.0, 0.0, 2.0],  # (2, 1)
@@ -40,7 +40,7 @@ def test_projection_drops_points_behind_and_outside():
     points = np.array(
         [
             [0.0, 0.0, -2.0],  # behind
-            [0.0, 0.0, 0.0],  # on the camera centre
+            [0.0, 0.0, 0.0],  # on the camera center
             [1.0, 0.0, 1.0],  # u = 12: right of the image
             [-0.26, 0.0, 1.0],  # u = -0.6 -> -1: left of the image
             [0.0, 0.16, 1.0],  # v = 2.6 -> 3: below a 3-row image

@@ -20,30 +20,30 @@ def random_inputs(seed, h=7, w=9, c=3):
     return depth, image, normals, K
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
+@pytest.mark.parametrize("neighbors", [4, 8])
 @pytest.mark.parametrize("dilation", [1, 2])
 @pytest.mark.parametrize(("alpha", "use_image"), [(0.0, False), (3.0, True), (40.0, True)])
-def test_depth_to_normal_matches_reference(neighbours, dilation, alpha, use_image):
-    depth, image, _, K = random_inputs(10 + neighbours + dilation)
+def test_depth_to_normal_matches_reference(neighbors, dilation, alpha, use_image):
+    depth, image, _, K = random_inputs(10 + neighbors + dilation)
     img = image if use_image else None
-    ours = depth_to_normal(depth, K, img, alpha=alpha, neighbours=neighbours, dilation=dilation)
+    ours = depth_to_normal(depth, K, img, alpha=alpha, neighbors=neighbors, dilation=dilation)
     ref = reference.depth_to_normal(
         depth[0, 0].numpy(),
         K.numpy(),
         None if img is None else img[0].numpy(),
         alpha,
-        neighbours,
+        neighbors,
         dilation,
     )
     np.testing.assert_allclose(ours[0].numpy(), ref, atol=1e-12)
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
+@pytest.mark.parametrize("neighbors", [4, 8])
 @pytest.mark.parametrize("dilation", [1, 2])
 @pytest.mark.parametrize(("alpha", "use_image"), [(0.0, False), (5.0, True)])
 @pytest.mark.parametrize("max_ratio", [1.05, 2.0])
-def test_normal_to_depth_matches_reference(neighbours, dilation, alpha, use_image, max_ratio):
-    depth, image, normals, K = random_inputs(20 + neighbours + dilation)
+def test_normal_to_depth_matches_reference(neighbors, dilation, alpha, use_image, max_ratio):
+    depth, image, normals, K = random_inputs(20 + neighbors + dilation)
     img = image if use_image else None
     ours, weights = normal_to_depth(
         depth,
@@ -51,7 +51,7 @@ def test_normal_to_depth_matches_reference(neighbours, dilation, alpha, use_imag
         K,
         img,
         alpha=alpha,
-        neighbours=neighbours,
+        neighbors=neighbors,
         dilation=dilation,
         max_ratio=max_ratio,
         return_weights=True,
@@ -62,7 +62,7 @@ def test_normal_to_depth_matches_reference(neighbours, dilation, alpha, use_imag
         K.numpy(),
         None if img is None else img[0].numpy(),
         alpha,
-        neighbours,
+        neighbors,
         dilation,
         max_ratio,
     )

@@ -14,8 +14,8 @@ from depthnormal.sfm.data.kitti import (
     prepare_kitti,
     projection_for_size,
 )
-from depthnormal.sfm.data.synthetic import render_sequence
-from depthnormal.sfm.data.writers import write_kitti_raw, write_sfmlearner
+from depthnormal.synthetic.export import write_kitti_raw, write_sfmlearner
+from depthnormal.synthetic.render import render_sequence
 
 H, W = 32, 104
 
@@ -84,7 +84,7 @@ def test_prepare_kitti_rescales_intrinsics_and_validation_ground_truth(raw_tree,
     mask = item["valid"]
     assert int(mask.sum()) > 20
     rel = ((item["depth"][mask] - truth[mask]).abs() / truth[mask]).numpy()
-    # A laser point lands within half a pixel of a pixel centre: at 16 x 52 pixels that
+    # A laser point lands within half a pixel of a pixel center: at 16 x 52 pixels that
     # offset alone changes the depth of the ground by a few per cent.
     assert np.median(rel) < 0.05
     assert bool((item["depth"][~mask] == 0).all())
@@ -137,17 +137,69 @@ def test_eigen_ground_truth_is_the_rendered_depth_at_laser_pixels(raw_tree, tmp_
 def test_cli_prepare_train_and_evaluate_on_kitti_trees(raw_tree, tmp_path, capsys):
     root, _, _ = raw_tree
     prepared = tmp_path / "prepared"
-    assert main(["prepare-kitti", str(root), str(prepared), "--height", str(H), "--width", str(W),
-                 "--val-fraction", "0.5"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "prepare-kitti",
+                str(root),
+                str(prepared),
+                "--height",
+                str(H),
+                "--width",
+                str(W),
+                "--val-fraction",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     assert "Eigen test drives" in capsys.readouterr().out
     run = tmp_path / "run"
-    assert main(["train", "--data", "kitti", "--data-dir", str(prepared), "--height", str(H),
-                 "--width", str(W), "--net-width", "0.125", "--stage1-steps", "2", "--stage2-steps", "1",
-                 "--batch-size", "2", "--out-dir", str(run), "--no-progress"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--data",
+                "kitti",
+                "--data-dir",
+                str(prepared),
+                "--height",
+                str(H),
+                "--width",
+                str(W),
+                "--net-width",
+                "0.125",
+                "--stage1-steps",
+                "2",
+                "--stage2-steps",
+                "1",
+                "--batch-size",
+                "2",
+                "--out-dir",
+                str(run),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     file_list = tmp_path / "eigen.txt"
     file_list.write_text("2011_09_26/2011_09_26_drive_0002_sync/image_02/data/0000000001.png\n")
-    assert main(["evaluate", str(run / "checkpoint.pt"), "--data", "kitti-eigen", "--data-dir", str(root),
-                 "--file-list", str(file_list), "--no-baseline"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "evaluate",
+                str(run / "checkpoint.pt"),
+                "--data",
+                "kitti-eigen",
+                "--data-dir",
+                str(root),
+                "--file-list",
+                str(file_list),
+                "--no-baseline",
+            ]
+        )
+        == 0
+    )
     assert (
         main(["evaluate", str(run / "checkpoint.pt"), "--data", "kitti-val", "--data-dir", str(prepared)])
         == 0

@@ -7,6 +7,7 @@ from helpers import (
     plane_depth,
     sinusoid,
     sphere,
+    step_scene,
     unit,
     view_intrinsics,
 )
@@ -23,7 +24,7 @@ def _normals(scene, options, dtype=torch.float64):
         scene.K.to(dtype),
         image,
         alpha=options["alpha"],
-        neighbours=options["neighbours"],
+        neighbors=options["neighbors"],
         dilation=options["dilation"],
     )
 
@@ -53,9 +54,9 @@ def test_plane_tiny_2x2_all_options():
     K = intrinsics(40.0, 55.0, 0.3, 1.4)
     n = unit([0.2, -0.5, -0.8])
     depth = plane_depth(n, -2.0, K, 2, 2)
-    for neighbours in (4, 8):
+    for neighbors in (4, 8):
         for image in (None, torch.rand(1, 1, 2, 2, dtype=torch.float64)):
-            out = depth_to_normal(depth, K, image, neighbours=neighbours)
+            out = depth_to_normal(depth, K, image, neighbors=neighbors)
             assert torch.allclose(out, n.view(1, 3, 1, 1).expand(1, 3, 2, 2), atol=1e-12)
 
 
@@ -75,8 +76,8 @@ def test_faces_camera_and_unit_for_random_depth():
     from helpers import rays
 
     r = rays(K, 9, 11)[None]
-    for neighbours in (4, 8):
-        n = depth_to_normal(depth, K, image, alpha=30.0, neighbours=neighbours)
+    for neighbors in (4, 8):
+        n = depth_to_normal(depth, K, image, alpha=30.0, neighbors=neighbors)
         assert torch.allclose(n.norm(dim=1), torch.ones(3, 9, 11, dtype=torch.float64))
         assert bool(((n * r).sum(1) < 0).all())
 
@@ -102,14 +103,14 @@ SURFACES = {"sphere": sphere, "paraboloid": paraboloid, "sinusoid": sinusoid}
 
 
 @pytest.mark.parametrize("name", sorted(SURFACES))
-@pytest.mark.parametrize("neighbours", [4, 8])
-def test_curved_surface_error_small_and_shrinks_with_resolution(name, neighbours):
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_curved_surface_error_small_and_shrinks_with_resolution(name, neighbors):
     errors = []
     for scale in (1, 2, 4):
         h, w = 12 * scale, 16 * scale
         K = view_intrinsics(h, w)
         depth, truth = SURFACES[name](K, h, w)
-        err = angle_deg(depth_to_normal(depth, K, neighbours=neighbours), truth)
+        err = angle_deg(depth_to_normal(depth, K, neighbors=neighbors), truth)
         errors.append(float(err.mean()))
     assert errors[0] < 3.0
     # Interior error is O(h^2), border error O(h): the mean must fall clearly.
@@ -138,27 +139,11 @@ def test_curved_surface_agrees_with_plane_fit(name):
 # --- edge-awareness -----------------------------------------------------------------------------
 
 
-def step_scene(contrast: float = 0.8, noise: float = 0.02):
-    """Two planes meeting at a depth step on column 20 that is also a colour edge."""
-    h, w, edge = 24, 40, 20
-    K = intrinsics(60.0, 66.0, 19.3, 11.6)
-    left_n, right_n = unit([0.25, -0.1, -1.0]), unit([-0.3, 0.2, -1.0])
-    left = plane_depth(left_n, -4.0, K, h, w)
-    right = plane_depth(right_n, -6.5, K, h, w)
-    cols = torch.arange(w).view(1, 1, 1, w)
-    depth = torch.where(cols < edge, left, right)
-    g = torch.Generator().manual_seed(3)
-    base = torch.where(cols < edge, 0.1, 0.1 + contrast).expand(1, 3, h, w)
-    image = (base + noise * torch.rand(1, 3, h, w, generator=g)).clamp(0, 1).double()
-    truth = torch.where(cols < edge, left_n.view(1, 3, 1, 1), right_n.view(1, 3, 1, 1))
-    return depth, image, K, truth.expand(1, 3, h, w), edge
-
-
-@pytest.mark.parametrize("neighbours", [4, 8])
-def test_edge_aware_normals_stay_on_their_plane_up_to_the_edge(neighbours):
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_edge_aware_normals_stay_on_their_plane_up_to_the_edge(neighbors):
     depth, image, K, truth, edge = step_scene()
-    aware = angle_deg(depth_to_normal(depth, K, image, alpha=10.0, neighbours=neighbours), truth)
-    blind = angle_deg(depth_to_normal(depth, K, image, alpha=0.0, neighbours=neighbours), truth)
+    aware = angle_deg(depth_to_normal(depth, K, image, alpha=10.0, neighbors=neighbors), truth)
+    blind = angle_deg(depth_to_normal(depth, K, image, alpha=0.0, neighbors=neighbors), truth)
     near_edge = aware[..., edge - 1 : edge + 1]
     assert float(near_edge.max()) < 3.0
     assert float(aware.max()) < 3.0
@@ -168,15 +153,15 @@ def test_edge_aware_normals_stay_on_their_plane_up_to_the_edge(neighbours):
 # --- invariances --------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("neighbours", [4, 8])
+@pytest.mark.parametrize("neighbors", [4, 8])
 @pytest.mark.parametrize("scale", [0.01, 3.0, 1000.0])
-def test_depth_scale_invariance(neighbours, scale):
+def test_depth_scale_invariance(neighbors, scale):
     g = torch.Generator().manual_seed(2)
     depth = torch.rand(2, 1, 9, 13, generator=g, dtype=torch.float64) + 0.5
     image = torch.rand(2, 3, 9, 13, generator=g, dtype=torch.float64)
     K = intrinsics(30.0, 25.0, 6.2, 3.9)
-    base = depth_to_normal(depth, K, image, neighbours=neighbours)
-    scaled = depth_to_normal(depth * scale, K, image, neighbours=neighbours)
+    base = depth_to_normal(depth, K, image, neighbors=neighbors)
+    scaled = depth_to_normal(depth * scale, K, image, neighbors=neighbors)
     assert torch.allclose(base, scaled, atol=1e-12)
 
 
@@ -184,7 +169,7 @@ def _flip_x(x):
     return torch.flip(x, dims=[-1])
 
 
-def test_horizontal_flip_negates_x_four_neighbours_random_depth():
+def test_horizontal_flip_negates_x_four_neighbors_random_depth():
     # The quadrant pairs map onto themselves under a mirror, so this is exact for any depth.
     g = torch.Generator().manual_seed(4)
     h, w = 9, 13
@@ -192,13 +177,13 @@ def test_horizontal_flip_negates_x_four_neighbours_random_depth():
     image = torch.rand(2, 3, h, w, generator=g, dtype=torch.float64)
     K = intrinsics(30.0, 25.0, 4.2, 3.9)
     K_flip = intrinsics(30.0, 25.0, w - 1 - 4.2, 3.9)
-    base = depth_to_normal(depth, K, image, neighbours=4)
-    flipped = depth_to_normal(_flip_x(depth), K_flip, _flip_x(image), neighbours=4)
+    base = depth_to_normal(depth, K, image, neighbors=4)
+    flipped = depth_to_normal(_flip_x(depth), K_flip, _flip_x(image), neighbors=4)
     expected = _flip_x(base) * torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64).view(1, 3, 1, 1)
     assert torch.allclose(flipped, expected, atol=1e-12)
 
 
-def test_point_reflection_negates_x_and_y_eight_neighbours_random_depth():
+def test_point_reflection_negates_x_and_y_eight_neighbors_random_depth():
     # The paper's pairs (down, right) <-> (up, left) map onto each other under a 180 degree
     # rotation of the image, so that symmetry is exact for any depth.
     g = torch.Generator().manual_seed(5)
@@ -207,15 +192,15 @@ def test_point_reflection_negates_x_and_y_eight_neighbours_random_depth():
     image = torch.rand(2, 3, h, w, generator=g, dtype=torch.float64)
     K = intrinsics(30.0, 25.0, 4.2, 3.9)
     K_rot = intrinsics(30.0, 25.0, w - 1 - 4.2, h - 1 - 3.9)
-    base = depth_to_normal(depth, K, image, neighbours=8)
-    rot = depth_to_normal(depth.flip(-1, -2), K_rot, image.flip(-1, -2), neighbours=8)
+    base = depth_to_normal(depth, K, image, neighbors=8)
+    rot = depth_to_normal(depth.flip(-1, -2), K_rot, image.flip(-1, -2), neighbors=8)
     sign = torch.tensor([-1.0, -1.0, 1.0], dtype=torch.float64).view(1, 3, 1, 1)
     # Corners use one fallback pair each, and top-right <-> bottom-left swap under rotation.
     assert torch.allclose(rot, base.flip(-1, -2) * sign, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", sorted(SURFACES))
-def test_horizontal_flip_negates_x_eight_neighbours_smooth_surface(name):
+def test_horizontal_flip_negates_x_eight_neighbors_smooth_surface(name):
     # The paper's axis pairs are not mirror-symmetric ((down, right) mirrors to (down, left)),
     # so on curved surfaces the mirror holds to the discretisation error; on planes it is exact.
     h, w = 48, 64
@@ -248,9 +233,9 @@ def test_module_matches_function():
     depth = torch.rand(2, 1, 7, 9, generator=g) + 1
     image = torch.rand(2, 3, 7, 9, generator=g)
     K = intrinsics(20.0, 30.0, 4.0, 3.0, torch.float32)
-    layer = DepthToNormal(alpha=5.0, neighbours=4, dilation=2)
+    layer = DepthToNormal(alpha=5.0, neighbors=4, dilation=2)
     assert torch.equal(
         layer(depth, K, image),
-        depth_to_normal(depth, K, image, alpha=5.0, neighbours=4, dilation=2),
+        depth_to_normal(depth, K, image, alpha=5.0, neighbors=4, dilation=2),
     )
-    assert "neighbours=4" in repr(layer)
+    assert "neighbors=4" in repr(layer)

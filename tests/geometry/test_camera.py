@@ -17,7 +17,7 @@ def test_pixel_rays_match_inverse_intrinsics():
     assert torch.allclose(got[0], rays(K, 6, 9))
 
 
-def test_back_project_then_project_returns_pixel_centres():
+def test_back_project_then_project_returns_pixel_centers():
     g = torch.Generator().manual_seed(0)
     Ks = torch.stack([intrinsics(31.0, 27.0, 5.3, 2.2), intrinsics(50.0, 40.0, 1.0, 7.0)])
     depth = torch.rand(2, 1, 6, 9, generator=g, dtype=torch.float64) * 10 + 0.1

@@ -5,15 +5,15 @@ import torch
 
 from depthnormal import depth_to_normal, inverse_warp, pixel_rays
 from depthnormal.geometry import back_project, euler_to_rotation_matrix
-from depthnormal.sfm.data.primitives import cast_rays
-from depthnormal.sfm.data.scenes import make_scene
-from depthnormal.sfm.data.synthetic import (
+from depthnormal.synthetic.primitives import cast_rays
+from depthnormal.synthetic.render import (
     default_intrinsics,
     planar_interior,
     relative_pose,
     render_frame,
     render_sequence,
 )
+from depthnormal.synthetic.scenes import make_scene
 
 H, W = 64, 208
 FAMILIES = ("street", "room")
@@ -75,7 +75,7 @@ def target_points_in_source(depth, pose, K):
 
 
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_warping_neighbours_with_gt_depth_and_pose_reproduces_the_target(dtype, request):
+def test_warping_neighbors_with_gt_depth_and_pose_reproduces_the_target(dtype, request):
     sequences = request.getfixturevalue(f"{dtype}_sequences")
     for (family, seed), seq in sequences.items():
         errors, same_surface = [], []
@@ -118,7 +118,7 @@ def test_same_seed_identical_different_seeds_differ():
     assert len(make_scene("street", 5).primitives) != len(
         make_scene("street", 6).primitives
     ) or not torch.equal(
-        make_scene("street", 5).primitives.box_centre, make_scene("street", 6).primitives.box_centre
+        make_scene("street", 5).primitives.box_center, make_scene("street", 6).primitives.box_center
     )
 
 
@@ -157,15 +157,15 @@ def test_renderer_equals_brute_force_casting_for_any_pose():
     g = torch.Generator().manual_seed(0)
     for angles in ([0.0, 0.0, 0.0], [0.0, math.pi, 0.0], [0.6, 2.0, 0.2], [-0.7, -1.2, 0.0], [0.2, 0.5, 1.0]):
         R_wc = euler_to_rotation_matrix(torch.tensor(angles, dtype=torch.float64))
-        centre = torch.tensor([1.0, 0.0, 30.0], dtype=torch.float64) + torch.rand(
+        center = torch.tensor([1.0, 0.0, 30.0], dtype=torch.float64) + torch.rand(
             3, generator=g, dtype=torch.float64
         )
         T = torch.eye(4, dtype=torch.float64)
         T[:3, :3] = R_wc.T
-        T[:3, 3] = -R_wc.T @ centre
+        T[:3, 3] = -R_wc.T @ center
         frame = render_frame(scene, T, K, 24, 78)
         d = pixel_rays(K, 24, 78)[0].reshape(3, -1).T @ R_wc.T
-        hit = cast_rays(scene.primitives, centre, d)
+        hit = cast_rays(scene.primitives, center, d)
         # A dropped primitive would leave a farther surface: depths must agree everywhere.
         assert torch.allclose(frame.depth.flatten(), hit.t, rtol=1e-9, atol=0)
         same = frame.labels.flatten() == hit.primitive * 8 + hit.face
@@ -255,16 +255,16 @@ def test_textures_have_low_texture_and_high_contrast_regions(float32_sequences):
         assert high > 0.01, (family, seed, high)  # sharp texture edges
 
 
-def test_colour_edges_both_on_and_off_depth_edges(float32_sequences):
+def test_color_edges_both_on_and_off_depth_edges(float32_sequences):
     totals = {family: [0.0, 0.0] for family in FAMILIES}
     for (family, _), seq in float32_sequences.items():
         for t in range(3):
             image, labels, depth = seq.images[t], seq.labels[t, 0], seq.depth[t, 0]
-            colour_edge = (image[:, :, 1:] - image[:, :, :-1]).abs().mean(0) > 0.1
+            color_edge = (image[:, :, 1:] - image[:, :, :-1]).abs().mean(0) > 0.1
             same_surface = labels[:, 1:] == labels[:, :-1]
             depth_edge = (~same_surface) & ((depth[:, 1:] - depth[:, :-1]).abs() > 0.05 * depth[:, 1:])
-            off = (colour_edge & same_surface).double().mean().item()
-            on = (colour_edge & depth_edge).double().mean().item()
+            off = (color_edge & same_surface).double().mean().item()
+            on = (color_edge & depth_edge).double().mean().item()
             assert off > 5e-4, (family, off)
             assert on > 5e-3, (family, on)
             totals[family][0] += off / 9
@@ -309,7 +309,7 @@ def test_render_checks():
 
 
 def test_scene_families_have_the_described_contents():
-    from depthnormal.sfm.data.primitives import KIND_CYLINDER, KIND_PLANE, KIND_SPHERE
+    from depthnormal.synthetic.primitives import KIND_CYLINDER, KIND_PLANE, KIND_SPHERE
 
     for seed in range(4):
         street = make_scene("street", seed)
@@ -339,9 +339,9 @@ def test_scene_families_have_the_described_contents():
 
 
 def test_a_scene_with_a_hole_is_refused():
-    from depthnormal.sfm.data.primitives import Primitives, Sphere
-    from depthnormal.sfm.data.scenes import Scene
-    from depthnormal.sfm.data.textures import Lighting, Material, MaterialTable
+    from depthnormal.synthetic.primitives import Primitives, Sphere
+    from depthnormal.synthetic.scenes import Scene
+    from depthnormal.synthetic.textures import Lighting, Material, MaterialTable
 
     base = make_scene("room", 0)
     scene = Scene(
