@@ -95,3 +95,19 @@ def test_png_round_trip(tmp_path):
         to_uint8(torch.zeros(2, 3, 4))
     with pytest.raises(TypeError, match="uint8"):
         to_uint8(np.zeros((3, 3), dtype=np.float32))
+
+
+@pytest.mark.parametrize("shape", [(3, 5, 7), (1, 4, 6), (6, 9)])
+def test_save_png_is_read_back_exactly_by_pillow(tmp_path, shape):
+    image = torch.rand(*shape, generator=torch.Generator().manual_seed(0))
+    save_png(tmp_path / "x.png", image)
+    decoded = np.asarray(Image.open(tmp_path / "x.png").convert("RGB"))
+    np.testing.assert_array_equal(decoded, to_uint8(image))
+
+
+def test_save_png_writes_a_greyscale_uint8_array_as_one_channel(tmp_path):
+    grey = np.arange(20, dtype=np.uint8).reshape(4, 5)
+    save_png(tmp_path / "g.png", grey)
+    png = Image.open(tmp_path / "g.png")
+    assert png.mode == "L"
+    np.testing.assert_array_equal(np.asarray(png), grey)

@@ -9,13 +9,15 @@ Conventions:
     monotonically), by default on inverse depth so that near is bright. Panels are
     ``uint8`` arrays ``(H, W, 3)`` ready for :func:`save_png`.
 
-Only torch and numpy are needed; :func:`save_png` imports Pillow lazily
-(``pip install depthnormal[sfm]``).
+Only torch, numpy and the standard library are needed (:func:`save_png` encodes PNG
+with ``zlib``).
 """
 
 from __future__ import annotations
 
 import os
+import struct
+import zlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -250,26 +252,30 @@ def make_panel(
 
 
 def save_png(path: str | os.PathLike, image: Tensor | np.ndarray) -> None:
-    """Write an image as PNG with Pillow.
+    r"""Write an image as an 8-bit RGB or greyscale PNG.
+
+    The file is encoded here with the standard library (``zlib``), so the core needs no
+    imaging package.
 
     Args:
         path: file to write.
         image: anything :func:`to_uint8` accepts.
 
-    Raises:
-        ImportError: if Pillow is not installed.
-
     Example:
         >>> import tempfile, pathlib
         >>> with tempfile.TemporaryDirectory() as d:
         ...     save_png(pathlib.Path(d) / "x.png", torch.ones(3, 2, 2))
-        ...     (pathlib.Path(d) / "x.png").stat().st_size > 0
+        ...     (pathlib.Path(d) / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         True
     """
-    try:
-        from PIL import Image
-    except ImportError as error:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "save_png needs Pillow: pip install 'depthnormal[sfm]' (or pip install pillow)"
-        ) from error
-    Image.fromarray(to_uint8(image)).save(os.fspath(path), format="PNG")
+    pixels = to_uint8(image)
+    height, width = pixels.shape[:2]
+    color_type = 2 if pixels.ndim == 3 else 0  # PNG colour types: 2 = RGB, 0 = greyscale
+    # Each scanline starts with filter byte 0 (no filtering).
+    rows = np.concatenate([np.zeros((height, 1), np.uint8), pixels.reshape(height, -1)], axis=1)
+    header = struct.pack(">IIBBBBB", width, height, 8, color_type, 0, 0, 0)
+    with open(os.fspath(path), "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n")
+        for kind, data in ((b"IHDR", header), (b"IDAT", zlib.compress(rows.tobytes(), 6)), (b"IEND", b"")):
+            f.write(struct.pack(">I", len(data)) + kind + data)
+            f.write(struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
