@@ -156,3 +156,15 @@ def check_choice(value: object, name: str, choices: Sequence[object]) -> None:
     """Check that an option is one of ``choices``."""
     if value not in choices:
         raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+
+
+def check_mask(mask: Tensor | None, name: str, reference: Tensor, reference_name: str) -> Tensor | None:
+    """Check an optional ``(B, 1, H, W)`` mask (bool or float) against ``reference``."""
+    if mask is None:
+        return None
+    mask = check_tensor(mask, name)
+    if mask.dtype == torch.bool:
+        check_like(mask.to(reference.dtype), name, reference, reference_name, channels=1)
+    else:
+        check_like(mask, name, reference, reference_name, channels=1)
+    return mask

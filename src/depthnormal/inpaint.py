@@ -25,6 +25,8 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int
+from depthnormal._dtype import working_dtype
+from depthnormal._edges import color_difference, edge_weight
 
 __all__ = ["fill_invalid_depth", "inpaint_depth"]
 
@@ -83,10 +85,10 @@ def _neighbor_weights(image: Tensor | None, alpha: float, like: Tensor) -> Tenso
     if image is None or alpha == 0:
         return torch.cat(inside, dim=1)
     g = image.to(like.dtype)
-    dx = (g[..., :, 1:] - g[..., :, :-1]).abs().mean(dim=1, keepdim=True)
-    dy = (g[..., 1:, :] - g[..., :-1, :]).abs().mean(dim=1, keepdim=True)
+    dx = color_difference(g[..., :, 1:], g[..., :, :-1])
+    dy = color_difference(g[..., 1:, :], g[..., :-1, :])
     diffs = [F.pad(dx, (0, 1)), F.pad(dx, (1, 0)), F.pad(dy, (0, 0, 0, 1)), F.pad(dy, (0, 0, 1, 0))]
-    return torch.cat([m * torch.exp(-alpha * d) for m, d in zip(inside, diffs, strict=True)], dim=1)
+    return torch.cat([m * edge_weight(d, alpha) for m, d in zip(inside, diffs, strict=True)], dim=1)
 
 
 def _relax(x: Tensor, known: Tensor, weights: Tensor, iterations: int, omega: float = 1.8) -> Tensor:
@@ -147,7 +149,7 @@ def inpaint_depth(
         check_like(image, "image", depth, "depth")
     alpha = check_alpha(alpha)
     check_positive_int(iterations, "iterations")
-    dtype = torch.float64 if depth.dtype == torch.float64 else torch.float32
+    dtype = working_dtype(depth.dtype)
     valid = valid.bool() & (depth > 0)
     disparity = torch.where(valid, 1.0 / depth.to(dtype).clamp_min(1e-12), torch.zeros((), dtype=dtype))
     # Coarse-to-fine: relaxation smooths only a few pixels per sweep, so solve the holes at

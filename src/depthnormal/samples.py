@@ -10,8 +10,10 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
+from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.inpaint import fill_invalid_depth
 
 __all__ = ["RealDepthSample", "middlebury_motorcycle"]
@@ -44,11 +46,14 @@ def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> 
 
     Depth is :math:`f B / (d + d_{offs})` from the ground-truth disparity ``d``;
     pixels with infinite disparity (no measurement) are marked invalid and filled
-    with :func:`fill_invalid_depth`. ``step`` keeps every ``step``-th row and
-    column (so a pixel center ``u`` becomes ``u / step``, and so do ``f, cx, cy``).
+    with :func:`fill_invalid_depth`. ``step > 1`` downsamples by area averaging over
+    ``step x step`` blocks (the image and the disparity; a block is valid where all of
+    its pixels were measured) and rescales the
+    intrinsics by :func:`~depthnormal.geometry.scale_intrinsics`, whose rule is that
+    of this resampling.
 
     Args:
-        step: subsampling stride (1 keeps the 500 x 741 original).
+        step: downsampling factor (1 keeps the 500 x 741 original).
         dtype: floating dtype of the returned tensors.
 
     Returns:
@@ -60,7 +65,7 @@ def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> 
     Example:
         >>> sample = middlebury_motorcycle(step=4)  # doctest: +SKIP
         >>> sample.depth.shape  # doctest: +SKIP
-        torch.Size([1, 1, 125, 186])
+        torch.Size([1, 1, 125, 185])
     """
     try:
         import skimage.data
@@ -71,18 +76,19 @@ def middlebury_motorcycle(step: int = 1, dtype: torch.dtype = torch.float64) -> 
     if not (isinstance(step, int) and step >= 1):
         raise ValueError(f"step must be a positive int, got {step!r}")
     left, _, disparity = skimage.data.stereo_motorcycle()
-    measured = np.isfinite(disparity)
-    depth = _FOCAL * _BASELINE_M / (np.where(measured, disparity, 0.0) + _DOFFS)
-    image = torch.from_numpy(np.ascontiguousarray(left[::step, ::step])).permute(2, 0, 1)[None]
-    depth_t = torch.from_numpy(np.ascontiguousarray(depth[::step, ::step]))[None, None].to(dtype)
-    valid = torch.from_numpy(np.ascontiguousarray(measured[::step, ::step]))[None, None]
-    intrinsics = torch.tensor(
-        [[_FOCAL / step, 0.0, _CX / step], [0.0, _FOCAL / step, _CY / step], [0.0, 0.0, 1.0]],
-        dtype=dtype,
-    )
+    measured = torch.from_numpy(np.isfinite(disparity))[None, None].to(torch.float64)
+    disparity_t = torch.from_numpy(np.nan_to_num(disparity, posinf=0.0))[None, None].to(torch.float64)
+    image = torch.from_numpy(np.ascontiguousarray(left)).permute(2, 0, 1)[None].to(torch.float64) / 255.0
+    if step > 1:
+        image = F.avg_pool2d(image, step)
+        disparity_t = F.avg_pool2d(disparity_t, step)
+        measured = F.avg_pool2d(measured, step)
+    valid = measured == 1
+    depth = torch.where(valid, _FOCAL * _BASELINE_M / (disparity_t + _DOFFS), 1.0).to(dtype)
+    intrinsics = torch.tensor([[_FOCAL, 0.0, _CX], [0.0, _FOCAL, _CY], [0.0, 0.0, 1.0]], dtype=dtype)
     return RealDepthSample(
-        image=image.to(dtype) / 255.0,
-        depth=fill_invalid_depth(depth_t, valid),
+        image=image.to(dtype),
+        depth=fill_invalid_depth(depth, valid),
         valid=valid,
-        intrinsics=intrinsics,
+        intrinsics=scale_intrinsics(intrinsics, step) if step > 1 else intrinsics,
     )

@@ -10,6 +10,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from depthnormal._edges import color_difference, edge_weight
+
 __all__: list[str] = []
 
 Offset = tuple[int, int]
@@ -52,9 +54,8 @@ def inside(height: int, width: int, offset: Offset, device: torch.device, scale:
 
 
 def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) -> dict[Offset, Tensor]:
-    """``sum_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
+    """``mean_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
 
-    A channel *sum*: callers fold the ``1 / C`` of the channel mean into ``alpha``.
     The difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
     ``x - o``, so only one offset of each opposite pair is computed (on the padded
     grid) and the other is a shifted view of it. Reads outside the image see the
@@ -76,8 +77,9 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
             # Rows/cols a of the padded grid where a and a + o both lie inside it.
             r0, r1 = max(0, -dv), hp - max(0, dv)
             c0, c1 = max(0, -du), wp - max(0, du)
-            diff = (padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du] - padded[..., r0:r1, c0:c1]).abs()
-            diff = diff.sum(dim=1, keepdim=True)
+            diff = color_difference(
+                padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du], padded[..., r0:r1, c0:c1]
+            )
             # Image pixel x sits at padded a = x + s; its -o neighbor's map is read at a - o.
             out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
             opposite = (-o[0], -o[1])
@@ -89,11 +91,13 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
 # Relative weights are floored at exp(-60) ~ 1e-26 of a pixel's largest: far below any
 # effect on a normalized sum, and it keeps exp() and later products out of subnormal
 # numbers, which on x86 CPUs are 15-35x slower than normal ones.
-_LOG_WEIGHT_FLOOR = -60.0
+_MAX_EXPONENT = 60.0
 
 
 def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha: float) -> list[Tensor]:
     """``exp(-alpha * (g - min_valid g))`` for valid candidates, 0 for the others.
+
+    The edge weight of :mod:`depthnormal._edges` for the dissimilarities ``g``.
 
     Subtracting the per-pixel minimum over valid candidates rescales a pixel's
     weights by a common positive factor, which every caller normalizes away, while
@@ -109,6 +113,6 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
         # A pixel without valid candidates keeps all-zero weights.
         lowest = torch.where(lowest < big, lowest, torch.zeros_like(lowest))
         return [
-            torch.where(m, torch.exp(((lowest - g) * alpha).clamp(_LOG_WEIGHT_FLOOR, 0.0)), 0.0)
+            torch.where(m, edge_weight(g - lowest, alpha, max_exponent=_MAX_EXPONENT), 0.0)
             for g, m in zip(dissimilarity, valid, strict=True)
         ]

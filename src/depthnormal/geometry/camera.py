@@ -74,6 +74,16 @@ def _rays(intrinsics: Tensor, height: int, width: int) -> Tensor:
     return torch.cat([x, y, torch.ones_like(x)], dim=1)
 
 
+def _pinhole(points: Tensor, intrinsics: Tensor, z: Tensor) -> tuple[Tensor, Tensor]:
+    """Unchecked projection ``u = fx X / z + cx``, ``v = fy Y / z + cy`` of ``(B, 3, ...)`` points.
+
+    ``z`` is the caller's (already safe) divisor, broadcastable like ``points[:, 2:3]``;
+    the one place the library writes the pinhole model.
+    """
+    fx, fy, cx, cy = (c.reshape(-1, *([1] * (points.dim() - 1))) for c in intrinsics_parameters(intrinsics))
+    return fx * points[:, 0:1] / z + cx, fy * points[:, 1:2] / z + cy
+
+
 def pixel_rays(intrinsics: Tensor, height: int, width: int) -> Tensor:
     r"""The ray :math:`K^{-1} [u, v, 1]^T` of every pixel, with unit z.
 
@@ -164,10 +174,7 @@ def project(points: Tensor, intrinsics: Tensor, *, eps: float = 1e-6) -> Tensor:
     trailing = p.shape[2:]
     p = p.reshape(p.shape[0], 3, -1)
     z = p[:, 2:3]
-    z = torch.where(z > eps, z, torch.full_like(z, eps))
-    fx, fy, cx, cy = (t.reshape(-1, 1, 1) for t in intrinsics_parameters(k))
-    u = fx * p[:, 0:1] / z + cx
-    v = fy * p[:, 1:2] / z + cy
+    u, v = _pinhole(p, k, torch.where(z > eps, z, torch.full_like(z, eps)))
     return torch.cat([u, v], dim=1).reshape(p.shape[0], 2, *trailing).to(points.dtype)
 
 

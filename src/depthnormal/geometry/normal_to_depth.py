@@ -167,8 +167,7 @@ def normal_to_depth(
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
-        # A channel sum: the channel mean folds into alpha.
-        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha / image.shape[1])
+        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha)
     else:
         weights = [m.to(dtype) for m in valid]
     numerator = weights[0] * candidates[0]

@@ -43,6 +43,7 @@ from depthnormal._checks import (
     check_positive_int,
 )
 from depthnormal._dtype import working_dtype
+from depthnormal._edges import color_difference, edge_weight
 from depthnormal.geometry.camera import _rays
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
 
@@ -131,10 +132,8 @@ def plane_fit_normal(
     present = _window(torch.ones_like(depth[:1], dtype=dtype), kernel_size)  # (1, 1, k*k, HW)
     weights = present
     if image is not None and alpha > 0:
-        with torch.no_grad():
-            colors = _window(image.to(dtype), kernel_size)
-            dissimilarity = (colors - colors[:, :, center : center + 1]).abs().mean(dim=1, keepdim=True)
-            weights = present * torch.exp(-alpha * dissimilarity)
+        colors = _window(image.to(dtype), kernel_size)
+        weights = present * edge_weight(color_difference(colors, colors[:, :, center : center + 1]), alpha)
     total = weights.sum(dim=2, keepdim=True)
     mean = (weights * window).sum(dim=2, keepdim=True) / total
     centered = (window - mean) * weights.sqrt()

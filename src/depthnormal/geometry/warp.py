@@ -26,7 +26,7 @@ from depthnormal._checks import (
     values_checked,
 )
 from depthnormal._dtype import working_dtype
-from depthnormal.geometry.camera import _rays, intrinsics_parameters
+from depthnormal.geometry.camera import _pinhole, _rays
 from depthnormal.geometry.pose import check_rigid
 
 __all__ = ["InverseWarp", "inverse_warp"]
@@ -118,9 +118,7 @@ def inverse_warp(
     z = moved[:, 2:3]
     in_front = z > eps
     z_safe = torch.where(in_front, z, torch.ones_like(z))
-    fx, fy, cx, cy = intrinsics_parameters(k_s.to(dtype))
-    u = fx * moved[:, 0:1] / z_safe + cx
-    v = fy * moved[:, 1:2] / z_safe + cy
+    u, v = _pinhole(moved, k_s.to(dtype), z_safe)
     # Points that land on the border pixel centers must not be lost to rounding: accept
     # _BORDER_TOLERANCE pixels of overshoot and sample those at the border itself.
     tol = _BORDER_TOLERANCE

@@ -7,24 +7,12 @@ from typing import Literal
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_choice, check_like, check_tensor
+from depthnormal._checks import check_choice
 
 __all__: list[str] = []
 
 Reduction = Literal["mean", "sum", "none"]
 REDUCTIONS = ("mean", "sum", "none")
-
-
-def check_mask(mask: Tensor | None, name: str, reference: Tensor, reference_name: str) -> Tensor | None:
-    """Check an optional ``(B, 1, H, W)`` mask (bool or float) against ``reference``."""
-    if mask is None:
-        return None
-    mask = check_tensor(mask, name)
-    if mask.dtype == torch.bool:
-        check_like(mask.to(reference.dtype), name, reference, reference_name, channels=1)
-    else:
-        check_like(mask, name, reference, reference_name, channels=1)
-    return mask
 
 
 def masked_reduce(

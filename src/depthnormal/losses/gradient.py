@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from torch import Tensor, nn
 
-from depthnormal._checks import check_choice, check_like, check_map
-from depthnormal.losses._reduce import REDUCTIONS, Reduction, check_mask, masked_reduce
+from depthnormal._checks import check_choice, check_like, check_map, check_mask
+from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["GradientMatchingLoss", "gradient_matching_loss"]
 

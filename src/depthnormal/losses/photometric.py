@@ -15,8 +15,8 @@ from __future__ import annotations
 import kornia
 from torch import Tensor, nn
 
-from depthnormal._checks import check_like, check_map
-from depthnormal.losses._reduce import Reduction, check_mask, masked_reduce
+from depthnormal._checks import check_like, check_map, check_mask
+from depthnormal.losses._reduce import Reduction, masked_reduce
 
 __all__ = ["PhotometricLoss", "photometric_error", "photometric_loss"]
 

@@ -29,6 +29,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_alpha, check_choice, check_like, check_map
+from depthnormal._edges import color_difference, edge_weight
 from depthnormal.losses._reduce import REDUCTIONS, Reduction
 
 __all__ = ["SmoothnessLoss", "smoothness_loss"]
@@ -48,12 +49,11 @@ def _differences(x: Tensor, dim: int, order: int) -> Tensor:
 def _edge_weight(image: Tensor | None, dim: int, order: int, alpha: float) -> Tensor | None:
     if image is None or alpha == 0.0:
         return None
-    with torch.no_grad():
-        step = _differences(image, dim, 1).abs().mean(dim=1, keepdim=True)
-        if order == 2:
-            n = step.shape[dim]
-            step = torch.maximum(step.narrow(dim, 0, n - 1), step.narrow(dim, 1, n - 1))
-        return torch.exp(-alpha * step)
+    n = image.shape[dim]
+    step = color_difference(image.narrow(dim, 1, n - 1), image.narrow(dim, 0, n - 1))
+    if order == 2:
+        step = torch.maximum(step.narrow(dim, 0, n - 2), step.narrow(dim, 1, n - 2))
+    return edge_weight(step, alpha)
 
 
 def smoothness_loss(

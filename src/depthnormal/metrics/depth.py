@@ -28,8 +28,7 @@ from typing import Literal
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_choice, check_like, check_map
-from depthnormal.losses._reduce import check_mask
+from depthnormal._checks import check_choice, check_like, check_map, check_mask
 
 __all__ = ["DEPTH_METRICS", "crop_mask", "depth_metrics"]
 

@@ -12,8 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_like, check_map
-from depthnormal.losses._reduce import check_mask
+from depthnormal._checks import check_like, check_map, check_mask
 
 __all__ = ["NORMAL_METRICS", "angular_errors", "normal_metrics", "normal_metrics_from_errors"]
 
