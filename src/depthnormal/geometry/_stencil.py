@@ -34,8 +34,7 @@ def shift(x: Tensor, offset: Offset, scale: int = 1) -> Tensor:
     """``x`` read at ``(u + du*scale, v + dv*scale)``, zero where that lies outside.
 
     A negative/positive constant pad: its backward is one pad too, whereas the
-    backward of a slice of a padded tensor fills a padded-size zero buffer per view
-    (measured: normal_to_depth forward+backward 61 -> 37 ms at 4x128x416).
+    backward of a slice of a padded tensor fills a padded-size zero buffer per view.
     """
     du, dv = offset[0] * scale, offset[1] * scale
     if du == 0 and dv == 0:

@@ -31,7 +31,7 @@ halves at each coarser scale (``scale_decay``); images are resized to each scale
 with area averaging (``align_corners=False`` semantics, matched by
 :func:`~depthnormal.geometry.scale_intrinsics`); photometric and gradient terms
 average over the pixels that :func:`~depthnormal.geometry.inverse_warp` marks
-valid (``mask_invalid``; see :class:`ObjectiveConfig` for why not over all pixels).
+valid (``mask_invalid``; see :class:`ObjectiveConfig`).
 """
 
 from __future__ import annotations
@@ -84,11 +84,9 @@ class ObjectiveConfig:
         mask_invalid: average the photometric and gradient terms over the pixels that
             :func:`~depthnormal.geometry.inverse_warp` marks valid (the default). Off,
             every pixel counts and those the warp cannot fill compare against its zeros,
-            as a literal reading of Eq. 2 and SfMLearner's code do; that biases depth
-            towards keeping points in view: on synthetic street snippets with the true
-            poses, a constant depth then scores lower than the true depth
-            (``benchmarks`` / tests measure it), while with the mask the true depth is
-            the clear minimum.
+            as a literal reading of Eq. 2 and SfMLearner's code do, which biases depth
+            towards keeping points in view (see the *Warping, losses and the objective*
+            docs page).
         neighbors: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
     """
