@@ -33,6 +33,13 @@ class RealDepthSample(NamedTuple):
     Fields: ``image`` ``(1, 3, H, W)`` float in ``[0, 1]``; ``depth`` ``(1, 1, H, W)``
     in metres, positive everywhere (invalid pixels filled); ``valid`` ``(1, 1, H, W)``
     bool, where the depth was measured; ``intrinsics`` ``(3, 3)``.
+
+    Example:
+        >>> depth = torch.ones(1, 1, 4, 5)
+        >>> sample = RealDepthSample(torch.zeros(1, 3, 4, 5), depth, depth > 0, torch.eye(3))
+        >>> image, depth, valid, K = sample
+        >>> tuple(depth.shape), K.shape
+        ((1, 1, 4, 5), torch.Size([3, 3]))
     """
 
     image: Tensor
