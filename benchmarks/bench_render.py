@@ -25,8 +25,7 @@ import time
 import torch
 
 from benchmarks.harness import machine, markdown_table
-from depthnormal.synthetic.render import default_intrinsics, render_frame, render_sequence
-from depthnormal.synthetic.scenes import FAMILIES, make_scene
+from depthnormal.synthetic import FAMILIES, default_intrinsics, make_scene, render_frame, render_sequence
 
 
 def serial_ms(

@@ -26,8 +26,7 @@ import torch
 
 from benchmarks.harness import machine, markdown_table
 from depthnormal import back_project, depth_to_normal, inverse_warp
-from depthnormal.synthetic.render import planar_interior, render_sequence
-from depthnormal.synthetic.scenes import FAMILIES
+from depthnormal.synthetic import FAMILIES, planar_interior, render_sequence
 
 
 def measure(family: str, seeds: int, height: int, width: int, dtype: torch.dtype) -> list[str]:

@@ -1,7 +1,7 @@
 r"""Torch datasets of synthetic video: training snippets and a held-out evaluation set.
 
 Both pre-render their sequences once, in memory, with
-:func:`depthnormal.synthetic.render.render_sequence`.
+:func:`depthnormal.synthetic.render_sequence`.
 
 **Seeds.** Sequence ``i`` of a training set uses seed ``base_seed + i``
 (:func:`train_seeds`); scene ``i`` of an evaluation set uses
@@ -25,10 +25,8 @@ import torch
 from torch.utils.data import Dataset
 
 from depthnormal._checks import check_positive_int
-from depthnormal.synthetic.render import SyntheticSequence, relative_pose, render_sequence
-from depthnormal.synthetic.scenes import FAMILIES
-
-__all__ = ["EVAL_SEED_OFFSET", "SyntheticEvaluation", "SyntheticSnippets", "eval_seeds", "train_seeds"]
+from depthnormal.synthetic.scene import FAMILIES
+from depthnormal.synthetic.sequence import SyntheticSequence, relative_pose, render_sequence
 
 #: Offset of the evaluation seeds; training seeds lie below it.
 EVAL_SEED_OFFSET: int = 10**6
@@ -60,6 +58,7 @@ def train_seeds(count: int, base_seed: int = 0) -> list[int]:
         ValueError: if the range would reach the evaluation seeds.
 
     Example:
+        >>> from depthnormal.synthetic import train_seeds
         >>> train_seeds(3, base_seed=5)
         [5, 6, 7]
     """
@@ -79,6 +78,7 @@ def eval_seeds(count: int, base_seed: int = 0) -> list[int]:
         The seeds, all in ``[10**6, 2 * 10**6)``.
 
     Example:
+        >>> from depthnormal.synthetic import eval_seeds
         >>> eval_seeds(2)
         [1000000, 1000001]
     """
@@ -151,6 +151,7 @@ class SyntheticSnippets(Dataset):
         ``poses`` ``(S, 4, 4)`` ``T_target_to_source``; ``seed`` and ``frame`` (ints).
 
     Example:
+        >>> from depthnormal.synthetic import SyntheticSnippets
         >>> data = SyntheticSnippets(1, 4, height=8, width=26)
         >>> len(data), data[0]["sources"].shape, data[0]["poses"].shape
         (2, torch.Size([2, 3, 8, 26]), torch.Size([2, 4, 4]))
@@ -242,6 +243,7 @@ class SyntheticEvaluation(Dataset):
         (planar surface); ``intrinsics`` ``(3, 3)``; ``seed`` and ``frame`` (ints).
 
     Example:
+        >>> from depthnormal.synthetic import SyntheticEvaluation
         >>> data = SyntheticEvaluation(2, height=8, width=26, families=("room",))
         >>> len(data), data[1]["seed"], data[0]["depth"].shape
         (2, 1000001, torch.Size([1, 8, 26]))

@@ -1,7 +1,8 @@
 r"""Procedural textures fixed to surfaces, and Lambertian shading with fixed lights.
 
-A :class:`Material` describes a texture as a function of a surface's own coordinates
-``(s, t)`` in metres (see :mod:`depthnormal.synthetic.primitives`), so a texture moves
+A :class:`~depthnormal.synthetic.Material` describes a texture as a function of a
+surface's own coordinates ``(s, t)`` in metres (see :mod:`depthnormal.synthetic.shapes`);
+:class:`MaterialTable` packs the materials of a scene into tensors. A texture moves
 with its surface and two frames of a static scene see the same color at the same
 surface point. The albedo at a point is
 
@@ -43,84 +44,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-__all__ = ["PATTERNS", "Lighting", "Material", "MaterialTable", "albedo", "shade"]
-
-#: Pattern names, in the order of their integer codes.
-PATTERNS: tuple[str, ...] = ("none", "stripes", "checks", "grid")
+from depthnormal.synthetic.draws import _splitmix64
+from depthnormal.synthetic.materials import PATTERNS, Lighting, Material
 
 _OCTAVES = ((1.0, 0.5), (2.7, 0.3), (7.3, 0.2))
-
-Color = tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class Material:
-    """A procedural texture (see the module notes for the formula).
-
-    Attributes:
-        color: base RGB in ``[0, 1]``.
-        accent: pattern RGB, where the pattern ``m`` is 1.
-        pattern: ``"none"``, ``"stripes"``, ``"checks"`` or ``"grid"``.
-        frequency: wave 1 frequency ``(f_s, f_t)`` in cycles per metre.
-        duty: fraction of wave 1's period that is "on", in ``[0, 1)``; 0 turns the wave off.
-        phase: wave 1 phase in cycles.
-        frequency_2: wave 2 frequency (``checks`` and ``grid``).
-        duty_2: wave 2 duty.
-        phase_2: wave 2 phase in cycles.
-        warp: ``(A_w, f_w)``: wave 1's phase gains ``A_w sin(2 pi f_w s)`` cycles.
-        noise: value-noise amplitude ``A_n`` (relative brightness).
-        noise_frequency: lowest noise octave, cycles per metre.
-        grain: sinusoidal grain amplitude ``A_g``.
-        grain_frequency: grain frequency ``g`` in cycles per metre.
-        gradient: brightness change per metre along ``(s, t)``.
-        unlit: show the albedo without shading.
-        seed: picks the surface's offsets into the noise lattice (different per face and octave).
-
-    Example:
-        >>> windows = Material((0.8, 0.75, 0.6), accent=(0.15, 0.17, 0.2), pattern="grid",
-        ...                    frequency=(1 / 3.0, 0.0), duty=0.4, frequency_2=(0.0, 1 / 3.2), duty_2=0.5)
-        >>> uv = torch.tensor([[0.5, 0.5], [2.0, 0.5]])  # inside a window, between windows
-        >>> table = MaterialTable.from_materials([windows])
-        >>> first = torch.zeros(2, dtype=torch.int64)
-        >>> albedo(table, first, first, uv, torch.zeros(2))[:, 0]  # red: glass, then wall (with noise)
-        tensor([0.1480, 0.7944])
-    """
-
-    color: Color
-    accent: Color = (0.0, 0.0, 0.0)
-    pattern: str = "none"
-    frequency: tuple[float, float] = (1.0, 0.0)
-    duty: float = 0.5
-    phase: float = 0.0
-    frequency_2: tuple[float, float] = (0.0, 1.0)
-    duty_2: float = 0.5
-    phase_2: float = 0.0
-    warp: tuple[float, float] = (0.0, 0.0)
-    noise: float = 0.05
-    noise_frequency: float = 1.0
-    grain: float = 0.0
-    grain_frequency: tuple[float, float] = (0.0, 0.0)
-    gradient: tuple[float, float] = (0.0, 0.0)
-    unlit: bool = False
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.pattern not in PATTERNS:
-            raise ValueError(f"pattern must be one of {list(PATTERNS)}, got {self.pattern!r}")
-        for name in ("color", "accent"):
-            c = getattr(self, name)
-            if len(c) != 3 or not all(0.0 <= v <= 1.0 for v in c):
-                raise ValueError(f"{name} must be an RGB triple in [0, 1], got {c!r}")
-        for name in ("duty", "duty_2"):
-            if not 0.0 <= getattr(self, name) < 1.0:
-                raise ValueError(f"{name} must lie in [0, 1), got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -135,6 +69,7 @@ class MaterialTable:
         unlit: ``(P,)`` bool.
 
     Example:
+        >>> from depthnormal.synthetic import Material
         >>> sky = Material((0.2, 0.6, 0.9), unlit=True)
         >>> table = MaterialTable.from_materials([Material((0.5, 0.5, 0.5)), sky])
         >>> table.unlit.tolist(), table.offsets.shape
@@ -158,6 +93,7 @@ class MaterialTable:
             The table.
 
         Example:
+            >>> from depthnormal.synthetic import Material
             >>> MaterialTable.from_materials([Material((0.5, 0.5, 0.5))]).params.shape
             torch.Size([29, 1])
         """
@@ -201,16 +137,17 @@ class MaterialTable:
         )
 
     def to(self, dtype: torch.dtype | None = None, device: torch.device | str | None = None) -> MaterialTable:
-        """A copy with ``params`` in ``dtype`` and everything on ``device``.
+        """A copy with the floating tables in ``dtype`` and everything on ``device``.
 
         Args:
-            dtype: floating dtype, default unchanged.
-            device: device, default unchanged.
+            dtype: floating dtype of ``params`` and ``offsets``; ``None`` keeps it.
+            device: device; ``None`` keeps it.
 
         Returns:
             The converted table.
 
         Example:
+            >>> from depthnormal.synthetic import Material
             >>> t = MaterialTable.from_materials([Material((0.5, 0.5, 0.5))]).to(torch.float32)
             >>> t.params.dtype
             torch.float32
@@ -221,33 +158,6 @@ class MaterialTable:
             self.offsets.to(device=device, dtype=dtype),
             self.unlit.to(device),
         )
-
-
-@dataclass(frozen=True)
-class Lighting:
-    """Fixed white directional lights in the world frame plus ambient light.
-
-    Attributes:
-        ambient: ambient term.
-        directions: unit vectors towards the lights (normalized on use).
-        intensities: one per light.
-
-    Example:
-        >>> sun = Lighting(ambient=0.4, directions=((0.0, -1.0, 0.0),), intensities=(0.6,))  # from above
-        >>> shade(torch.full((1, 3), 0.5), torch.tensor([[0.0, -1.0, 0.0]]), sun).tolist()  # a floor
-        [[0.5, 0.5, 0.5]]
-    """
-
-    ambient: float = 0.4
-    directions: tuple[tuple[float, float, float], ...] = field(default=((0.3, -0.9, -0.3),))
-    intensities: tuple[float, ...] = (0.6,)
-
-    def __post_init__(self) -> None:
-        if len(self.directions) != len(self.intensities):
-            raise ValueError(
-                f"directions and intensities must have the same length, got "
-                f"{len(self.directions)} and {len(self.intensities)}"
-            )
 
 
 _LATTICE = 256
@@ -279,11 +189,8 @@ def _noise_offsets(seeds: Sequence[int]) -> Tensor:
     """
     count = 8 * len(_OCTAVES) * 2
     base = np.array([s & 0xFFFFFFFFFFFFFFFF for s in seeds], dtype=np.uint64)[:, None]
-    steps = np.arange(1, count + 1, dtype=np.uint64)[None] * np.uint64(0x9E3779B97F4A7C15)
-    z = base + steps
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
+    steps = np.arange(count, dtype=np.uint64)[None] * np.uint64(0x9E3779B97F4A7C15)
+    z = _splitmix64(base + steps)
     values = (z >> np.uint64(40)).astype(np.float64) / 2**24 * _LATTICE
     return torch.from_numpy(values).reshape(len(seeds), 8, len(_OCTAVES), 2)
 
@@ -344,6 +251,7 @@ def albedo(table: MaterialTable, primitive: Tensor, face: Tensor, uv: Tensor, fo
         ``(N, 3)`` RGB in ``[0, 1]`` in the dtype of ``uv``.
 
     Example:
+        >>> from depthnormal.synthetic import Material
         >>> table = MaterialTable.from_materials([Material((0.2, 0.4, 0.6), noise=0.0)])
         >>> albedo(table, torch.tensor([0]), torch.tensor([0]), torch.zeros(1, 2), torch.zeros(1))
         tensor([[0.2000, 0.4000, 0.6000]])
@@ -382,6 +290,7 @@ def shade(albedo_rgb: Tensor, normal: Tensor, lighting: Lighting, unlit: Tensor 
         ``(N, 3)`` RGB in ``[0, 1]``.
 
     Example:
+        >>> from depthnormal.synthetic import Lighting
         >>> light = Lighting(ambient=0.5, directions=((0.0, -1.0, 0.0),), intensities=(0.5,))
         >>> shade(torch.full((1, 3), 0.8), torch.tensor([[0.0, -1.0, 0.0]]), light)
         tensor([[0.8000, 0.8000, 0.8000]])
