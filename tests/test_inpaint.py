@@ -10,8 +10,8 @@ from depthnormal.formats.kitti import (
     velodyne_to_image,
 )
 from depthnormal.inpaint import fill_invalid_depth, inpaint_depth
+from depthnormal.synthetic import render_sequence
 from depthnormal.synthetic.export import write_kitti_raw
-from depthnormal.synthetic.render import render_sequence
 
 
 def test_plane_is_filled_exactly_inside_known_samples():

@@ -3,14 +3,14 @@ import torch
 from torch.utils.data import DataLoader
 
 from depthnormal import inverse_warp
-from depthnormal.synthetic.datasets import (
+from depthnormal.synthetic import (
     EVAL_SEED_OFFSET,
     SyntheticEvaluation,
     SyntheticSnippets,
     eval_seeds,
+    render_sequence,
     train_seeds,
 )
-from depthnormal.synthetic.render import render_sequence
 
 H, W = 32, 104
 

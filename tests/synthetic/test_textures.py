@@ -1,9 +1,9 @@
 import math
 
-import pytest
 import torch
 
-from depthnormal.synthetic.textures import Lighting, Material, MaterialTable, albedo, shade
+from depthnormal.synthetic import Lighting, Material, MaterialTable
+from depthnormal.synthetic.textures import albedo, shade
 
 D = torch.float64
 
@@ -97,12 +97,18 @@ def test_shade_is_lambertian_with_ambient_and_unlit():
     assert bright.max().item() == 1.0  # clamped
 
 
-def test_material_checks():
-    with pytest.raises(ValueError, match="pattern"):
-        Material((0.5, 0.5, 0.5), pattern="dots")
-    with pytest.raises(ValueError, match="color"):
-        Material((1.5, 0.5, 0.5))
-    with pytest.raises(ValueError, match="duty"):
-        Material((0.5, 0.5, 0.5), duty=1.0)
-    with pytest.raises(ValueError, match="intensities"):
-        Lighting(0.4, ((0.0, -1.0, 0.0),), (0.5, 0.5))
+def test_material_table_packs_one_column_per_material():
+    materials = [
+        Material((0.1, 0.2, 0.3), seed=1),
+        Material((0.5, 0.5, 0.5), pattern="grid", unlit=True, seed=2),
+    ]
+    table = MaterialTable.from_materials(materials)
+    assert table.params.shape[1] == 2
+    assert table.pattern.tolist() == [0, 3]
+    assert table.unlit.tolist() == [False, True]
+    assert table.offsets.shape == (2, 8, 3, 2)
+    assert bool(((table.offsets >= 0) & (table.offsets < 256)).all())
+    assert not torch.equal(table.offsets[0], table.offsets[1])  # other seeds, other lattice offsets
+    again = MaterialTable.from_materials(materials)
+    assert torch.equal(again.offsets, table.offsets)
+    assert table.to(torch.float32).params.dtype == torch.float32

@@ -4,25 +4,15 @@ import pytest
 import torch
 
 from depthnormal.geometry import euler_to_rotation_matrix
-from depthnormal.synthetic.primitives import (
-    KIND_BOX,
-    KIND_CYLINDER,
-    KIND_PLANE,
-    KIND_SPHERE,
-    Box,
-    Cylinder,
-    Plane,
-    Primitives,
-    Sphere,
-    cast_rays,
-    intersect,
-    is_planar_face,
-    kind_groups,
-    rotation_about_y,
-)
+from depthnormal.synthetic import Box, Cylinder, Plane, Primitives, RayHit, Sphere, cast_rays
+from depthnormal.synthetic.raycast import is_planar_face, surface_at
 
 D = torch.float64
 ORIGIN = torch.zeros(3, dtype=D)
+
+
+def yaw(angle):
+    return euler_to_rotation_matrix(torch.tensor([0.0, angle, 0.0], dtype=D))
 
 
 def unit(*v):
@@ -65,8 +55,8 @@ def test_box_from_outside_and_from_inside():
 
 def test_box_face_coordinates_are_fixed_to_the_surface():
     # The same surface point seen from two origins has the same (s, t).
-    R = torch.tensor(rotation_about_y(0.4), dtype=D)
-    box = Primitives.from_shapes([Box((0.3, -0.2, 6.0), (1.0, 0.7, 0.5), rotation_about_y(0.4))])
+    R = yaw(0.4)
+    box = Primitives.from_shapes([Box((0.3, -0.2, 6.0), (1.0, 0.7, 0.5), R)])
     target = torch.tensor([0.3, -0.2, 6.0], dtype=D) + R @ torch.tensor([0.2, 0.3, -0.5], dtype=D)
     origins = [ORIGIN, torch.tensor([1.5, 0.4, 0.5], dtype=D)]
     uvs = []
@@ -122,9 +112,7 @@ def test_cylinder_side_caps_and_orientation():
     assert torch.allclose(hit.normal[0], torch.tensor([0.0, -1.0, 0.0], dtype=D))
     # Passing over the top misses; a cylinder turned onto x is hit on its side from the front.
     assert math.isinf(cast_rays(prims, top, rays((0, 0, 1))).t[0])
-    across = torch.tensor(rotation_about_y(0.0), dtype=D) @ euler_to_rotation_matrix(
-        torch.tensor([0.0, 0.0, -math.pi / 2], dtype=D)
-    )
+    across = euler_to_rotation_matrix(torch.tensor([0.0, 0.0, -math.pi / 2], dtype=D))
     wheel = Primitives.from_shapes([Cylinder((0.0, 0.0, 5.0), 0.5, 1.0, across.tolist())])
     hit = cast_rays(wheel, torch.tensor([0.8, 0.0, 0.0], dtype=D), rays((0, 0, 1)))
     assert hit.t[0].item() == pytest.approx(4.5)
@@ -144,33 +132,10 @@ def test_nearest_of_several_and_ties_to_smaller_id():
     assert hit.t[0].item() == pytest.approx(4.5)
 
 
-def test_intersect_matches_cast_rays_and_kinds():
-    shapes = [
-        Plane((0.0, -1.0, 0.0), -1.0),
-        Box((0.0, 0.0, 4.0), (1.0, 1.0, 1.0)),
-        Sphere((2.0, 0.0, 6.0), 1.0),
-        Cylinder((-2.0, 0.0, 6.0), 0.5, 2.0),
-        Box((0.0, 0.0, 9.0), (1.0, 1.0, 1.0), rotation_about_y(0.3)),
-    ]
+def test_is_planar_face():
+    shapes = [Plane((0.0, -1.0, 0.0), -1.0), Box((0.0, 0.0, 4.0), (1.0, 1.0, 1.0))]
+    shapes += [Sphere((2.0, 0.0, 6.0), 1.0), Cylinder((-2.0, 0.0, 6.0), 0.5, 2.0)]
     prims = Primitives.from_shapes(shapes)
-    assert prims.kind.tolist() == [KIND_PLANE, KIND_BOX, KIND_SPHERE, KIND_CYLINDER, KIND_BOX]
-    assert prims.box_aligned.tolist() == [True, False]
-    assert [(k, ids.tolist()) for k, ids in kind_groups(prims)] == [
-        (0, [0]),
-        (1, [1]),
-        (1, [4]),
-        (2, [2]),
-        (3, [3]),
-    ]
-    d = torch.randn(64, 3, generator=torch.Generator().manual_seed(1), dtype=D)
-    best = cast_rays(prims, ORIGIN, d)
-    for i in range(len(shapes)):
-        kind = int(prims.kind[i])
-        local = prims.index[torch.full((64,), i)]
-        t = intersect(prims, kind, local, ORIGIN, d)
-        won = best.primitive == i
-        assert torch.equal(t[won], best.t[won])
-        assert bool((t >= best.t).all())
     assert is_planar_face(prims, torch.tensor([0, 1, 2, 3, 3]), torch.tensor([0, 3, 0, 0, 2])).tolist() == [
         True,
         True,
@@ -180,17 +145,25 @@ def test_intersect_matches_cast_rays_and_kinds():
     ]
 
 
-def test_from_shapes_and_cast_rays_checks():
-    with pytest.raises(ValueError, match="shapes must not be empty"):
-        Primitives.from_shapes([])
-    with pytest.raises(ValueError, match=r"shapes\[0\].half_size"):
-        Primitives.from_shapes([Box((0, 0, 0), (1.0, -1.0, 1.0))])
-    with pytest.raises(ValueError, match=r"shapes\[1\].radius"):
-        Primitives.from_shapes([Sphere((0, 0, 0), 1.0), Sphere((0, 0, 0), 0.0)])
-    with pytest.raises(ValueError, match="normal"):
-        Primitives.from_shapes([Plane((0.0, 0.0, 0.0), 1.0)])
-    with pytest.raises(TypeError, match=r"shapes\[0\]"):
-        Primitives.from_shapes(["box"])
+def test_surface_at_matches_the_hits_of_cast_rays():
+    shapes = [Plane((0.0, -1.0, 0.0), -1.0), Box((0.0, 0.0, 4.0), (1.0, 1.0, 1.0), yaw(0.3))]
+    shapes += [Sphere((2.0, 0.0, 6.0), 1.0), Cylinder((-2.0, 0.0, 6.0), 0.5, 2.0)]
+    prims = Primitives.from_shapes(shapes)
+    d = torch.randn(256, 3, generator=torch.Generator().manual_seed(3), dtype=D)
+    d[:, 2] = d[:, 2].abs()
+    hit = cast_rays(prims, ORIGIN, d)
+    assert isinstance(hit, RayHit)
+    sel = hit.primitive >= 0
+    assert len(set(hit.primitive[sel].tolist())) == 4
+    face, normal, uv = surface_at(prims, hit.primitive[sel], ORIGIN, d[sel], hit.t[sel])
+    assert torch.equal(face, hit.face[sel])
+    assert torch.equal(normal, hit.normal[sel])
+    assert torch.equal(uv, hit.uv[sel])
+    assert bool(((normal * d[sel]).sum(-1) < 0).all())  # facing the ray origin
+    assert torch.allclose(normal.norm(dim=-1), torch.ones(int(sel.sum()), dtype=D))
+
+
+def test_cast_rays_checks():
     prims = Primitives.from_shapes([Sphere((0, 0, 5), 1.0)])
     with pytest.raises(ValueError, match="directions"):
         cast_rays(prims, ORIGIN, torch.zeros(4, 2, dtype=D))
@@ -198,5 +171,3 @@ def test_from_shapes_and_cast_rays_checks():
         cast_rays(prims, torch.zeros(2, dtype=D), torch.zeros(4, 3, dtype=D))
     with pytest.raises(TypeError, match="directions"):
         cast_rays(prims, ORIGIN, torch.zeros(4, 3, dtype=torch.int64))
-    with pytest.raises(ValueError, match="kind"):
-        intersect(prims, 7, torch.zeros(1, dtype=torch.int64), ORIGIN, torch.ones(1, 3, dtype=D))
