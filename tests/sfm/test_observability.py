@@ -1,5 +1,5 @@
-from benchmarks.observability import photometric_contrast
-from depthnormal.synthetic.datasets import SyntheticSnippets
+from depthnormal.sfm import photometric_contrast
+from depthnormal.synthetic import SyntheticSnippets
 
 
 def test_the_true_depth_explains_the_street_frames_best():

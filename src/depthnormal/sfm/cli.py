@@ -3,12 +3,11 @@
 Subcommands (each registers a parser and the function that runs it):
 
 * ``train`` -- train DispNet and PoseExpNet with the two-stage schedule
-  (:mod:`depthnormal.sfm.train`); every :class:`~depthnormal.sfm.train.TrainConfig`
+  (:func:`depthnormal.sfm.train`); every :class:`~depthnormal.sfm.TrainConfig`
   field and every ablation switch of the objective is an option.
 * ``evaluate`` -- depth and normal metrics of a checkpoint on the synthetic
   held-out scenes, the KITTI Eigen split or a prepared KITTI validation set.
 * ``prepare-kitti`` -- KITTI raw drives to SfMLearner's prepared format.
-
 * ``render`` -- render a synthetic sequence and write a preview panel and the raw arrays::
 
       depthnormal render --family street --frames 6 --out DIR
@@ -17,6 +16,9 @@ Subcommands (each registers a parser and the function that runs it):
   ``DIR/sequence.npz`` with ``images (T, 3, H, W)``, ``depth (T, 1, H, W)``,
   ``normals (T, 3, H, W)``, ``labels (T, 1, H, W)``, ``planar (T, 1, H, W)``,
   ``world_to_camera (T, 4, 4)``, ``intrinsics (3, 3)``, ``family`` and ``seed``.
+
+Bad options exit with status 2 and argparse's message; a bad configuration or a
+missing file stops with one line naming it (status 2), before any work.
 """
 
 from __future__ import annotations
@@ -28,8 +30,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-__all__ = ["build_parser", "main"]
 
 
 def _positive_int(text: str) -> int:
@@ -53,7 +53,7 @@ def _non_negative_int(text: str) -> int:
 
 
 def _add_render(subparsers: argparse._SubParsersAction) -> None:
-    from depthnormal.synthetic.scenes import FAMILIES
+    from depthnormal.synthetic import FAMILIES
 
     p = subparsers.add_parser(
         "render",
@@ -70,7 +70,7 @@ def _add_render(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_render(args: argparse.Namespace) -> int:
-    from depthnormal.synthetic.render import render_sequence
+    from depthnormal.synthetic import render_sequence
     from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
 
     seq = render_sequence(args.family, args.seed, args.frames, args.height, args.width)
@@ -105,9 +105,9 @@ def _run_render(args: argparse.Namespace) -> int:
 
 
 def _registrars() -> tuple[Callable[[argparse._SubParsersAction], None], ...]:
-    from depthnormal.sfm.commands import add_evaluate, add_prepare_kitti, add_train
+    from depthnormal.sfm.commands import _SUBCOMMANDS
 
-    return (add_train, add_evaluate, add_prepare_kitti, _add_render)
+    return (*_SUBCOMMANDS, _add_render)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         wrote ... (1 frames, 8x26)
         0
     """
-    from depthnormal.sfm.commands import report_error
+    from depthnormal.sfm.commands import _report_error
 
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
@@ -156,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.run(args)
     except (ValueError, FileNotFoundError) as err:
         # Bad configurations and missing data stop with one clear line, before training.
-        return report_error(args.command, err)
+        return _report_error(args.command, err)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,64 +1,60 @@
 """The ``train``, ``evaluate`` and ``prepare-kitti`` subcommands of ``depthnormal``.
 
-``train`` exposes every :class:`~depthnormal.sfm.train.TrainConfig` field as an
-option (``--stage1-steps``, ``--net-width``, ...) and every
+``train`` exposes every :class:`~depthnormal.sfm.TrainConfig` field as an option
+(``--stage1-steps``, ``--net-width``, ...) and every
 :class:`~depthnormal.losses.ObjectiveConfig` field as an objective option, so each
 ablation row of the paper's Table 1 is one flag: ``--no-depth-normal``,
-``--smoothness-alpha 0``, ``--layer-alpha 0``, ``--no-normal-smoothness``.
+``--smoothness-alpha 0``, ``--layer-alpha 0``, ``--no-normal-smoothness``. The
+options and the choices of the :data:`typing.Literal` fields come from the
+dataclasses themselves; the values are checked once, by the dataclasses.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import typing
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-from depthnormal.losses.objective import ObjectiveConfig
-from depthnormal.sfm.train import RECIPES, TrainConfig
+from depthnormal.sfm.checkpoint import load_checkpoint, load_config
+from depthnormal.sfm.config import QUICK, RECIPES, TrainConfig
+from depthnormal.sfm.data.prepare import ImageFormat
 
-__all__ = ["add_evaluate", "add_prepare_kitti", "add_train", "run_evaluate", "run_prepare_kitti", "run_train"]
+#: The evaluation sets of ``depthnormal evaluate``.
+EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val"]
 
-_TRAIN_SKIP = {"objective"}
+_RUN, _OBJECTIVE = "train_", "objective_"
 
 
 def _flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def _add_dataclass_options(
-    parser: argparse._ActionsContainer, cls: type, prefix: str, skip: set[str], shown: dict[str, Any]
-) -> None:
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        if f.name in skip:
-            continue
+def _add_dataclass_options(parser: argparse._ActionsContainer, defaults: Any, prefix: str) -> None:
+    """One option per field of the dataclass instance ``defaults`` (its values shown as defaults)."""
+    hints = typing.get_type_hints(type(defaults))
+    for f in dataclasses.fields(defaults):
         kind = hints[f.name]
+        shown = f"(default: {getattr(defaults, f.name)})"
         dest = prefix + f.name
-        default_text = shown.get(f.name, f.default if f.default is not dataclasses.MISSING else None)
         if kind is bool:
             parser.add_argument(
-                _flag(f.name),
-                dest=dest,
-                action=argparse.BooleanOptionalAction,
-                default=None,
-                help=f"(default: {default_text})",
+                _flag(f.name), dest=dest, action=argparse.BooleanOptionalAction, default=None, help=shown
             )
-            continue
-        args = typing.get_args(kind)
-        base = next((a for a in args if a is not type(None)), kind) if args else kind
-        if base not in (int, float, str):
-            continue
-        parser.add_argument(
-            _flag(f.name), dest=dest, type=base, default=None, help=f"(default: {default_text})"
-        )
+        elif typing.get_origin(kind) is Literal:
+            parser.add_argument(
+                _flag(f.name), dest=dest, choices=typing.get_args(kind), default=None, help=shown
+            )
+        else:
+            args = typing.get_args(kind)
+            base = next((a for a in args if a is not type(None)), kind) if args else kind
+            if base in (int, float, str):
+                parser.add_argument(_flag(f.name), dest=dest, type=base, default=None, help=shown)
 
 
-def add_train(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``depthnormal train``."""
+def _add_train(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "train",
         allow_abbrev=False,
@@ -68,52 +64,41 @@ def add_train(subparsers: argparse._SubParsersAction) -> None:
             "objective for --stage2-steps. Defaults run on the built-in synthetic street scenes."
         ),
     )
-    p.add_argument(
+    start = p.add_mutually_exclusive_group()
+    start.add_argument(
         "--recipe",
         choices=sorted(RECIPES),
         default="quick",
-        help="the settings to start from: 'quick' (default; the main job, ~10 min on a 2-core CPU) "
+        help="the settings to start from: 'quick' (default: width-0.25 networks at 64x208) "
         "or 'paper' (full-width networks at 128x416, the paper's objective and learning rate)",
     )
-    p.add_argument("--config", type=Path, help="a config.json to start from instead (options override it)")
+    start.add_argument("--config", type=Path, help="a run's config.json to start from instead")
     p.add_argument("--resume", type=Path, help="a checkpoint to continue from")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    quick = TrainConfig()
     run = p.add_argument_group("run options (TrainConfig; defaults of the quick recipe)")
-    _add_dataclass_options(run, TrainConfig, "train_", _TRAIN_SKIP, {})
+    _add_dataclass_options(run, QUICK, _RUN)
     objective = p.add_argument_group(
         "objective options (ObjectiveConfig; the Table 1 switches)",
         "Defaults of the quick recipe; --recipe paper uses ObjectiveConfig's own, the paper's.",
     )
-    _add_dataclass_options(objective, ObjectiveConfig, "objective_", set(), quick.objective)
-    p.set_defaults(run=run_train)
+    _add_dataclass_options(objective, QUICK.objective, _OBJECTIVE)
+    p.set_defaults(run=_run_train)
 
 
-def config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """The :class:`TrainConfig` described by parsed ``train`` arguments."""
-    # Precedence: the recipe, then a saved config.json (complete, so it replaces the
-    # recipe), then each option given on the command line.
-    values: dict[str, Any] = dataclasses.asdict(TrainConfig.from_recipe(getattr(args, "recipe", "quick")))
-    if args.config is not None:
-        values.update(json.loads(Path(args.config).read_text()))
-    objective = dict(values.get("objective", {}))
-    for key, value in vars(args).items():
-        if value is None:
-            continue
-        if key.startswith("train_"):
-            values[key.removeprefix("train_")] = value
-        elif key.startswith("objective_"):
-            objective[key.removeprefix("objective_")] = value
-    values["objective"] = objective
-    return TrainConfig.from_dict(values)
+def _config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The configuration of parsed ``train`` arguments: a recipe or a config.json, then the options."""
+    base = load_config(args.config) if args.config is not None else RECIPES[args.recipe]
+    given = {k: v for k, v in vars(args).items() if v is not None}
+    run = {k.removeprefix(_RUN): v for k, v in given.items() if k.startswith(_RUN)}
+    objective = {k.removeprefix(_OBJECTIVE): v for k, v in given.items() if k.startswith(_OBJECTIVE)}
+    return dataclasses.replace(base, **run, objective=dataclasses.replace(base.objective, **objective))
 
 
-def run_train(args: argparse.Namespace) -> int:
-    """Run ``depthnormal train``."""
+def _run_train(args: argparse.Namespace) -> int:
     from depthnormal.sfm.evaluate import metrics_table
-    from depthnormal.sfm.train import train
+    from depthnormal.sfm.trainer import train
 
-    config = config_from_args(args)
+    config = _config_from_args(args)
     result = train(config, resume=args.resume, progress=not args.no_progress)
     print(f"trained {result.steps} steps in {result.seconds / 60:.1f} min; checkpoint: {result.checkpoint}")
     if result.stopped_early:
@@ -123,8 +108,7 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``depthnormal evaluate``."""
+def _add_evaluate(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "evaluate",
         allow_abbrev=False,
@@ -135,19 +119,18 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("checkpoint", type=Path)
-    p.add_argument("--data", choices=("synthetic", "kitti-eigen", "kitti-val"), default="synthetic")
+    p.add_argument("--data", choices=typing.get_args(EvaluationData), default="synthetic")
     p.add_argument("--data-dir", type=Path, help="KITTI raw root (kitti-eigen) or prepared root (kitti-val)")
     p.add_argument("--file-list", type=Path, help="Eigen test file list (kitti-eigen)")
     p.add_argument("--scenes", type=int, default=16, help="held-out synthetic scenes (default: 16)")
     p.add_argument("--no-baseline", action="store_true", help="skip the constant train-set-mean baseline")
     p.add_argument("--batch-size", type=int, default=4)
     p.add_argument("--out", type=Path, help="output folder (default: the checkpoint's folder)")
-    p.set_defaults(run=run_evaluate)
+    p.set_defaults(run=_run_evaluate)
 
 
-def run_evaluate(args: argparse.Namespace) -> int:
-    """Run ``depthnormal evaluate``."""
-    from depthnormal.sfm.checkpoint import load_checkpoint
+def _run_evaluate(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.data import KittiEigenTest, KittiPreparedEvaluation
     from depthnormal.sfm.evaluate import (
         constant_predictor,
         evaluate_dataset,
@@ -166,21 +149,17 @@ def run_evaluate(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"batch_size": args.batch_size}
     info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": state["step"], "data": args.data}
     if args.data == "synthetic":
-        from depthnormal.synthetic.datasets import SyntheticEvaluation
+        from depthnormal.synthetic import SyntheticEvaluation
 
         dataset = SyntheticEvaluation(args.scenes, 1, *size, families=config.families, base_seed=config.seed)
         info.update(scenes=args.scenes, family=config.family, size=f"{size[0]}x{size[1]}")
     elif args.data == "kitti-eigen":
-        from depthnormal.sfm.data.kitti import KittiEigenTest
-
         if args.data_dir is None or args.file_list is None:
             raise ValueError("--data kitti-eigen needs --data-dir (KITTI raw root) and --file-list")
         dataset = KittiEigenTest(args.data_dir, args.file_list)
         options.update(crop="eigen", max_depth=80.0, input_size=size)
         info.update(crop="eigen", max_depth=80.0)
     else:
-        from depthnormal.sfm.data.kitti import KittiPreparedEvaluation
-
         if args.data_dir is None:
             raise ValueError("--data kitti-val needs --data-dir (the prepared root)")
         dataset = KittiPreparedEvaluation(args.data_dir, "val", config.sequence_length)
@@ -200,7 +179,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 def _train_mean_depth(config: TrainConfig) -> float:
     """Mean ground-truth depth of the run's synthetic training frames."""
-    from depthnormal.sfm.train import build_datasets
+    from depthnormal.sfm.data import build_datasets
 
     train_set, _ = build_datasets(dataclasses.replace(config, val_sequences=0))
     total, count = 0.0, 0
@@ -210,8 +189,7 @@ def _train_mean_depth(config: TrainConfig) -> float:
     return total / count
 
 
-def add_prepare_kitti(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``depthnormal prepare-kitti``."""
+def _add_prepare_kitti(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "prepare-kitti",
         allow_abbrev=False,
@@ -230,13 +208,12 @@ def add_prepare_kitti(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cameras", type=int, nargs="+", default=[2, 3])
     p.add_argument("--min-speed", type=float, default=1.0, help="static below this speed in m/s (default 1)")
     p.add_argument("--val-fraction", type=float, default=0.1)
-    p.add_argument("--image-format", choices=("jpg", "png"), default="jpg")
-    p.set_defaults(run=run_prepare_kitti)
+    p.add_argument("--image-format", choices=typing.get_args(ImageFormat), default="jpg")
+    p.set_defaults(run=_run_prepare_kitti)
 
 
-def run_prepare_kitti(args: argparse.Namespace) -> int:
-    """Run ``depthnormal prepare-kitti``."""
-    from depthnormal.sfm.data.kitti import prepare_kitti
+def _run_prepare_kitti(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.data import prepare_kitti
 
     summary = prepare_kitti(
         args.raw_dir,
@@ -257,7 +234,11 @@ def run_prepare_kitti(args: argparse.Namespace) -> int:
     return 0
 
 
-def report_error(command: str, err: Exception) -> int:
+# The registrars of the subcommands above, in help order.
+_SUBCOMMANDS = (_add_train, _add_evaluate, _add_prepare_kitti)
+
+
+def _report_error(command: str, err: Exception) -> int:
     """Print a one-line error for ``command`` and return the exit status 2."""
     print(f"depthnormal {command}: error: {err}", file=sys.stderr)
     return 2

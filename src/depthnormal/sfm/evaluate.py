@@ -28,8 +28,7 @@ from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
 from depthnormal.sfm.models import disparity_to_depth
 
-__all__ = ["constant_predictor", "evaluate_dataset", "evaluate_predictor", "metrics_table", "write_results"]
-
+#: A depth predictor: ``(images (B, 3, H, W), batch) -> depth (B, 1, h, w)`` at any size.
 Predictor = Callable[[Tensor, dict[str, Tensor]], Tensor]
 
 
@@ -87,6 +86,15 @@ def evaluate_predictor(
         ``{"abs_rel": ..., ..., "a3": ..., "normal_mean": ..., ...}`` as floats; the
         normal metrics only when the items have ``normals``; ``"images"`` counts
         the evaluated images.
+
+    Raises:
+        ValueError: if the set is empty.
+
+    Example:
+        >>> item = {"image": torch.rand(3, 8, 8), "depth": torch.full((1, 8, 8), 2.0)}
+        >>> metrics = evaluate_predictor(constant_predictor(2.0), [item, item], median_scaling=False)
+        >>> metrics["abs_rel"], metrics["a1"], metrics["images"]
+        (0.0, 1.0, 2.0)
     """
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False)
     sums = {name: 0.0 for name in DEPTH_METRICS}
@@ -136,13 +144,23 @@ def evaluate_dataset(
     input_size: tuple[int, int] | None = None,
     **kwargs: Any,
 ) -> dict[str, float]:
-    """:func:`evaluate_predictor` for a :class:`~depthnormal.sfm.models.DispNet`.
+    """:func:`evaluate_predictor` for a :class:`~depthnormal.sfm.DispNet`.
 
     Args:
         disp_net: the depth network (put in eval mode by the caller).
         dataset: evaluation items.
-        input_size: resize images to this ``(H, W)`` before the network (None: as is).
+        input_size: resize images to this ``(H, W)`` (area averaging) before the network (None: as is).
         **kwargs: passed to :func:`evaluate_predictor`.
+
+    Returns:
+        The metrics of :func:`evaluate_predictor`.
+
+    Example:
+        >>> from depthnormal.sfm import DispNet
+        >>> item = {"image": torch.rand(3, 32, 96), "depth": torch.full((1, 32, 96), 2.0)}
+        >>> metrics = evaluate_dataset(DispNet(width=0.125).eval(), [item], input_size=(16, 48))
+        >>> sorted(metrics)[:3], metrics["images"]
+        (['a1', 'a2', 'a3'], 1.0)
     """
     return evaluate_predictor(_network_predictor(disp_net, input_size), dataset, **kwargs)
 
@@ -181,7 +199,28 @@ def metrics_table(rows: dict[str, dict[str, float]]) -> str:
 def write_results(
     out_dir: str | Path, rows: dict[str, dict[str, float]], info: dict[str, Any]
 ) -> tuple[Path, Path]:
-    """Write ``metrics.json`` and ``metrics.md`` into ``out_dir``; return their paths."""
+    """Write ``metrics.json`` and ``metrics.md`` into ``out_dir``; return their paths.
+
+    Args:
+        out_dir: the folder (created).
+        rows: metric dicts by method name, as :func:`metrics_table` takes them.
+        info: what was evaluated (listed above the table and stored in the JSON).
+
+    Returns:
+        The paths of ``metrics.json`` and ``metrics.md``.
+
+    Example:
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     json_path, md_path = write_results(d, {"model": {"abs_rel": 0.2}}, {"data": "synthetic"})
+        ...     print(md_path.read_text())
+        - data: synthetic
+        <BLANKLINE>
+        | method | Abs Rel |
+        | --- | --- |
+        | model | 0.2000 |
+        <BLANKLINE>
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out / "metrics.json", out / "metrics.md"

@@ -18,8 +18,8 @@ Both follow SfMLearner (Zhou et al., 2017), which the paper adopts unchanged:
 Both networks map their input images from ``[0, 1]`` to ``[-1, 1]`` first, as
 SfMLearner's preprocessing does. All convolutions but the prediction layers are
 followed by ReLU; no batch normalization (the paper found none helpful). Weights are Xavier-initialized with
-zero biases, as in SfMLearner. ``width`` multiplies every channel count, for
-small CPU runs; at ``width=1`` the two networks have the parameter counts given
+zero biases, as in SfMLearner. ``width`` multiplies every channel count (smaller
+networks); at ``width=1`` the two networks have the parameter counts given
 by :func:`count_parameters` (the paper quotes 34 million in total).
 """
 
@@ -28,8 +28,6 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
-
-__all__ = ["DispNet", "PoseExpNet", "check_image_size", "count_parameters", "disparity_to_depth"]
 
 _DISP_SCALE = 10.0
 _MIN_DISP = 0.01
@@ -191,7 +189,7 @@ class PoseExpNet(nn.Module):
         translation_scale: factor on the translation outputs (SfMLearner and the
             paper: 0.01, like the rotation's). Monocular depth and translation share
             one unknown scale, and this factor sets how fast the translation can grow
-            against the depth's initial ``1 / 5.01``; see :class:`~depthnormal.sfm.train.TrainConfig`.
+            against the depth's initial ``1 / 5.01``.
 
     Shape:
         - target ``(B, 3, H, W)``, sources ``(B, S, 3, H, W)``, ``H, W`` multiples of 8.

@@ -11,8 +11,6 @@ from torch import Tensor
 from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
 
-__all__ = ["training_preview"]
-
 
 def training_preview(
     path: str | os.PathLike[str], batch: dict[str, Tensor], predictions: dict[str, Any], rows: int = 2
@@ -28,6 +26,16 @@ def training_preview(
         batch: a training batch (``target``, ``intrinsics``).
         predictions: ``depths`` (list, finest first) and ``logits`` (list or None).
         rows: snippets to show.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> K = torch.tensor([[20.0, 0.0, 23.5], [0.0, 20.0, 7.5], [0.0, 0.0, 1.0]]).expand(2, 3, 3)
+        >>> batch = {"target": torch.rand(2, 3, 16, 48), "intrinsics": K}
+        >>> predictions = {"depths": [1 + torch.rand(2, 1, 16, 48)], "logits": [torch.zeros(2, 2, 16, 48)]}
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     training_preview(pathlib.Path(d) / "preview.png", batch, predictions)
+        ...     (pathlib.Path(d) / "preview.png").read_bytes()[1:4]
+        b'PNG'
     """
     target = batch["target"].detach().float().cpu()
     depth = predictions["depths"][0].detach().float().cpu()

@@ -1,18 +1,20 @@
-"""KITTI data for the pipeline: the SfMLearner-format preparer and loaders, the Eigen test split.
+"""Data of the pipeline: KITTI in SfMLearner's prepared format, the Eigen test split, a run's data sets.
+
+* :func:`prepare_kitti` -- KITTI raw drives to the prepared format;
+* :class:`KittiPrepared` / :class:`KittiPreparedEvaluation` -- its training snippets
+  and validation ground truth;
+* :class:`KittiEigenTest` -- the Eigen test split with Velodyne depth and normals;
+* :func:`build_datasets` -- the training and validation sets of a
+  :class:`~depthnormal.sfm.TrainConfig`.
 
 The synthetic scenes live in :mod:`depthnormal.synthetic`; the KITTI file formats
 (calibration, Velodyne) in :mod:`depthnormal.formats.kitti`.
 """
 
-from depthnormal.sfm.data.kitti import (
-    EIGEN_TEST_SCENES,
-    KittiEigenTest,
-    KittiPrepared,
-    KittiPreparedEvaluation,
-    PrepareSummary,
-    prepare_kitti,
-    projection_for_size,
-)
+from depthnormal.sfm.data.build import build_datasets
+from depthnormal.sfm.data.eigen import EIGEN_TEST_SCENES, KittiEigenTest
+from depthnormal.sfm.data.prepare import PrepareSummary, prepare_kitti, projection_for_size
+from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation
 
 __all__ = [
     "EIGEN_TEST_SCENES",
@@ -20,6 +22,7 @@ __all__ = [
     "KittiPrepared",
     "KittiPreparedEvaluation",
     "PrepareSummary",
+    "build_datasets",
     "prepare_kitti",
     "projection_for_size",
 ]

@@ -1,0 +1,315 @@
+r"""The configuration of a training run, and the named recipes.
+
+A :class:`TrainConfig` holds everything a run depends on; its objective is an
+:class:`~depthnormal.losses.ObjectiveConfig` (the paper's Table 1 switches and
+weights). A config is frozen: derive another with :func:`dataclasses.replace`.
+Each field is checked once, when the config is built; choice fields are
+:data:`typing.Literal` types, from which the command line takes its choices.
+
+The schedule is the paper's: stage 1 trains with the photometric objective of
+Eq. 7 (no depth-normal layers), stage 2 with the full objective of Eq. 9.
+Adam with :math:`\beta = (0.9, 0.999)`.
+
+:data:`RECIPES` names two complete settings, :data:`QUICK` (the defaults) and
+:data:`PAPER` (the paper's configuration); the *Training pipeline* docs page
+compares them.
+
+Example:
+    >>> import dataclasses
+    >>> sorted(RECIPES)
+    ['paper', 'quick']
+    >>> PAPER.height, PAPER.width, PAPER.net_width, PAPER.learning_rate
+    (128, 416, 1.0, 0.0002)
+    >>> config = dataclasses.replace(PAPER, stage1_steps=100, stage2_steps=20)
+    >>> TrainConfig.from_dict(config.to_dict()) == config
+    True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import typing
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from depthnormal.losses.objective import ObjectiveConfig
+from depthnormal.sfm.models import check_image_size
+
+#: Where the training snippets come from: the built-in synthetic scenes or KITTI prepared data.
+DataSource = Literal["synthetic", "kitti"]
+#: Synthetic scene family of a run; ``"mixed"`` alternates street and room over the sequences.
+Family = Literal["street", "room", "mixed"]
+#: Device of a run.
+Device = Literal["cpu", "cuda"]
+
+#: The objective of :data:`QUICK`: SSIM + L1 photometric term and the paper's regularizers / 50.
+QUICK_OBJECTIVE = ObjectiveConfig(ssim_weight=0.85, smoothness_weight=0.01, normal_weight=0.02)
+
+
+def check_sequence_length(sequence_length: int) -> None:
+    """Raise ``ValueError`` unless ``sequence_length`` is odd and at least 3 (the target in the middle).
+
+    The one check of a snippet length in the pipeline (configuration, KITTI preparation and loading).
+
+    Example:
+        >>> check_sequence_length(5)
+        >>> check_sequence_length(4)
+        Traceback (most recent call last):
+        ...
+        ValueError: sequence_length must be odd and >= 3, got 4
+    """
+    if not isinstance(sequence_length, int) or sequence_length < 3 or sequence_length % 2 == 0:
+        raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length!r}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on (saved as ``config.json`` in the run directory).
+
+    The defaults are the :data:`QUICK` recipe. Build others with
+    :func:`dataclasses.replace`; :meth:`to_dict` and :meth:`from_dict` convert to and
+    from plain (JSON) values, the objective nested.
+
+    Attributes:
+        data: ``"synthetic"`` (the built-in scenes) or ``"kitti"`` (SfMLearner's
+            prepared format, see ``depthnormal prepare-kitti``).
+        data_dir: root of the prepared KITTI data (``data="kitti"``).
+        family: synthetic scene family: ``"street"``, ``"room"`` or ``"mixed"``
+            (both, alternating over the sequences).
+        train_sequences: synthetic sequences rendered for training.
+        val_sequences: held-out synthetic sequences used for validation.
+        frames_per_sequence: frames per synthetic sequence.
+        sequence_length: frames per snippet (odd, at least 3; the middle one is the target).
+        frame_stride: frames between neighboring frames of a synthetic snippet
+            (see :class:`~depthnormal.synthetic.SyntheticSnippets`).
+        height: image height (a multiple of 8).
+        width: image width (a multiple of 8).
+        net_width: channel multiplier of both networks (1.0 = the paper's).
+        explainability: predict explainability masks.
+        normalize_depth: divide each predicted depth map by its mean before the
+            objective (Wang et al., CVPR 2018). Monocular depth and translation share
+            one unknown scale; normalized, the global scale is a direction the loss
+            cannot see, and the translation carries it. Evaluation median-scales, so it
+            is unaffected.
+        translation_scale: factor on PoseExpNet's translation outputs.
+        batch_size: snippets per step and process.
+        learning_rate: Adam learning rate.
+        beta1: Adam beta 1.
+        beta2: Adam beta 2.
+        adam_eps: Adam epsilon.
+        warmup_steps: steps over which the learning rate rises linearly from
+            ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none; Goyal et
+            al., 2017); see :func:`~depthnormal.sfm.learning_rate_at`.
+        max_grad_norm: clip the global gradient norm of both networks to this
+            value before each step (None: no clipping).
+        stage1_steps: steps with the Eq. 7 objective.
+        stage2_steps: steps with the full Eq. 9 objective.
+        max_minutes: optional wall-clock budget; the run checkpoints and stops when
+            it is exceeded (such a run is not resumable step-for-step).
+        seed: seed of the weights and of the batch order.
+        objective: the objective of stage 2; stage 1 uses it with
+            ``depth_normal=False`` (:meth:`stage_objective`).
+        out_dir: run directory.
+        log_every: progress-bar refresh and log flush interval (steps).
+        val_every: validation interval (steps; 0 = only at the end).
+        val_batches: batches per validation (0 = the whole validation set).
+        preview_every: preview PNG interval (steps; 0 = only at the end).
+        checkpoint_every: checkpoint interval (steps; always at the end).
+        num_workers: data-loading worker processes.
+        device: ``"cpu"`` or ``"cuda"``.
+
+    Raises:
+        ValueError: naming the field, when a value is out of range.
+        TypeError: when ``objective`` is not an :class:`~depthnormal.losses.ObjectiveConfig`.
+
+    Example:
+        >>> import dataclasses
+        >>> config = dataclasses.replace(TrainConfig(), family="room", stage1_steps=10)
+        >>> config.stage1_steps, config.objective.ssim_weight
+        (10, 0.85)
+        >>> TrainConfig(family="desert")
+        Traceback (most recent call last):
+        ...
+        ValueError: family must be one of ('street', 'room', 'mixed'), got 'desert'
+    """
+
+    data: DataSource = "synthetic"
+    data_dir: str | None = None
+    family: Family = "street"
+    train_sequences: int = 48
+    val_sequences: int = 4
+    frames_per_sequence: int = 10
+    sequence_length: int = 3
+    frame_stride: int = 1
+    height: int = 64
+    width: int = 208
+    net_width: float = 0.25
+    explainability: bool = True
+    normalize_depth: bool = True
+    translation_scale: float = 0.01
+    batch_size: int = 4
+    learning_rate: float = 1e-3
+    beta1: float = 0.9
+    beta2: float = 0.999
+    adam_eps: float = 1e-8
+    warmup_steps: int = 0
+    max_grad_norm: float | None = None
+    stage1_steps: int = 1800
+    stage2_steps: int = 600
+    max_minutes: float | None = None
+    seed: int = 0
+    objective: ObjectiveConfig = QUICK_OBJECTIVE
+    out_dir: str = "runs/main"
+    log_every: int = 25
+    val_every: int = 500
+    val_batches: int = 0
+    preview_every: int = 500
+    checkpoint_every: int = 500
+    num_workers: int = 0
+    device: Device = "cpu"
+
+    def __post_init__(self) -> None:
+        for name, choices in _choices().items():
+            if getattr(self, name) not in choices:
+                raise ValueError(f"{name} must be one of {choices}, got {getattr(self, name)!r}")
+        if self.data == "kitti" and not self.data_dir:
+            raise ValueError("data='kitti' needs data_dir (the root written by depthnormal prepare-kitti)")
+        check_image_size(self.height, self.width)
+        check_sequence_length(self.sequence_length)
+        for name in ("batch_size", "train_sequences", "frames_per_sequence", "frame_stride"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.stage1_steps < 0 or self.stage2_steps < 0 or self.stage1_steps + self.stage2_steps == 0:
+            raise ValueError(
+                f"stage1_steps and stage2_steps must be >= 0 and not both 0, "
+                f"got {self.stage1_steps} and {self.stage2_steps}"
+            )
+        for name in ("net_width", "learning_rate", "translation_scale"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.warmup_steps < 0:
+            raise ValueError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+        if self.max_grad_norm is not None and not self.max_grad_norm > 0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
+        if not isinstance(self.objective, ObjectiveConfig):
+            raise TypeError(
+                f"objective must be an ObjectiveConfig, got {type(self.objective).__name__} "
+                "(TrainConfig.from_dict builds one from a dict)"
+            )
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        """The synthetic scene families of ``family`` (``"mixed"``: street and room).
+
+        Example:
+            >>> TrainConfig(family="mixed").families
+            ('street', 'room')
+        """
+        return ("street", "room") if self.family == "mixed" else (self.family,)
+
+    @property
+    def total_steps(self) -> int:
+        """Steps of both stages.
+
+        Example:
+            >>> TrainConfig(stage1_steps=5, stage2_steps=2).total_steps
+            7
+        """
+        return self.stage1_steps + self.stage2_steps
+
+    def stage_objective(self, stage: Literal[1, 2]) -> ObjectiveConfig:
+        """The objective of a stage: Eq. 7 (``depth_normal=False``) in stage 1, :attr:`objective` in 2.
+
+        Example:
+            >>> TrainConfig().stage_objective(1).depth_normal, TrainConfig().stage_objective(2).depth_normal
+            (False, True)
+        """
+        if stage not in (1, 2):
+            raise ValueError(f"stage must be 1 or 2, got {stage!r}")
+        return dataclasses.replace(self.objective, depth_normal=False) if stage == 1 else self.objective
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as plain values, the objective as a nested dict (the inverse of :meth:`from_dict`).
+
+        Example:
+            >>> values = TrainConfig().to_dict()
+            >>> values["height"], values["objective"]["ssim_weight"]
+            (64, 0.85)
+        """
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> TrainConfig:
+        """Build from the output of :meth:`to_dict` (e.g. a checkpoint's configuration).
+
+        Every field must be given, the objective as a dict of every
+        :class:`~depthnormal.losses.ObjectiveConfig` field; missing or unknown keys are an error.
+
+        Raises:
+            ValueError: on missing or unknown keys, or values out of range.
+
+        Example:
+            >>> values = TrainConfig().to_dict()
+            >>> del values["seed"]
+            >>> TrainConfig.from_dict(values)
+            Traceback (most recent call last):
+            ...
+            ValueError: TrainConfig options missing: ['seed']
+        """
+        values = dict(values)
+        _check_keys("TrainConfig", values, cls)
+        objective = values["objective"]
+        if not isinstance(objective, dict):
+            raise ValueError(f"objective must be a dict of ObjectiveConfig fields, got {objective!r}")
+        _check_keys("objective", objective, ObjectiveConfig)
+        values["objective"] = ObjectiveConfig(**objective)
+        return cls(**values)
+
+
+def _check_keys(what: str, values: dict[str, Any], cls: type) -> None:
+    known = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {what} options {unknown}; known: {known}")
+    missing = [name for name in known if name not in values]
+    if missing:
+        raise ValueError(f"{what} options missing: {missing}")
+
+
+@functools.cache
+def _choices() -> dict[str, tuple[Any, ...]]:
+    """The allowed values of each :data:`typing.Literal` field of :class:`TrainConfig`."""
+    hints = typing.get_type_hints(TrainConfig)
+    return {
+        f.name: typing.get_args(hints[f.name])
+        for f in dataclasses.fields(TrainConfig)
+        if typing.get_origin(hints[f.name]) is Literal
+    }
+
+
+#: The defaults: width-0.25 networks at 64 x 208 on the synthetic street scenes, learning
+#: rate 1e-3, :data:`QUICK_OBJECTIVE`, normalized depth, 1800 + 600 steps.
+QUICK = TrainConfig()
+
+#: The paper's configuration: full-width networks at 128 x 416, learning rate 2e-4,
+#: the paper's objective (:class:`~depthnormal.losses.ObjectiveConfig`'s defaults), depth as
+#: predicted, and 50 000 + 10 000 steps (5 + 1 KITTI epochs at batch 4).
+PAPER = dataclasses.replace(
+    QUICK,
+    height=128,
+    width=416,
+    net_width=1.0,
+    learning_rate=2e-4,
+    normalize_depth=False,
+    stage1_steps=50_000,
+    stage2_steps=10_000,
+    objective=ObjectiveConfig(),
+    val_every=5000,
+    preview_every=5000,
+    checkpoint_every=5000,
+    log_every=100,
+)
+
+#: The named recipes (``depthnormal train --recipe NAME``).
+RECIPES: dict[str, TrainConfig] = {"quick": QUICK, "paper": PAPER}

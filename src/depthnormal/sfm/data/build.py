@@ -1,0 +1,59 @@
+"""The training and validation sets of a run, from its configuration."""
+
+from __future__ import annotations
+
+from torch.utils.data import Dataset
+
+from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation
+
+
+def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
+    """Training snippets and validation set (with ground truth) of a run.
+
+    ``data="synthetic"``: :class:`~depthnormal.synthetic.SyntheticSnippets` of
+    ``train_sequences`` sequences (seeds from ``seed``) and
+    :class:`~depthnormal.synthetic.SyntheticEvaluation` of ``val_sequences``
+    held-out scenes (None when 0). ``data="kitti"``:
+    :class:`~depthnormal.sfm.data.KittiPrepared` of ``train.txt`` resized to the
+    run's size, and :class:`~depthnormal.sfm.data.KittiPreparedEvaluation` of
+    ``val.txt`` (None where it has no ground truth).
+
+    Example:
+        >>> from depthnormal.sfm import TrainConfig
+        >>> config = TrainConfig(train_sequences=1, frames_per_sequence=4, val_sequences=0, width=48)
+        >>> train_set, val_set = build_datasets(config)
+        >>> len(train_set), val_set is None
+        (2, True)
+    """
+    if config.data == "synthetic":
+        from depthnormal.synthetic import SyntheticEvaluation, SyntheticSnippets
+
+        train_set = SyntheticSnippets(
+            config.train_sequences,
+            config.frames_per_sequence,
+            config.sequence_length,
+            config.height,
+            config.width,
+            families=config.families,
+            base_seed=config.seed,
+            frame_stride=config.frame_stride,
+        )
+        val_set = None
+        if config.val_sequences > 0:
+            val_set = SyntheticEvaluation(
+                config.val_sequences,
+                1,
+                config.height,
+                config.width,
+                families=config.families,
+                base_seed=config.seed,
+            )
+        return train_set, val_set
+    assert config.data_dir is not None
+    train_set = KittiPrepared(config.data_dir, "train", config.sequence_length, (config.height, config.width))
+    try:
+        kitti_val: Dataset | None = KittiPreparedEvaluation(config.data_dir, "val", config.sequence_length)
+    except (FileNotFoundError, ValueError):
+        kitti_val = None
+    return train_set, kitti_val

@@ -1,0 +1,367 @@
+r"""The paper's training: DispNet + PoseExpNet under the two-stage schedule.
+
+Stage 1 (``stage1_steps``) minimizes the photometric objective of Eq. 7, stage 2
+(``stage2_steps``) the full objective of Eq. 9 (:meth:`TrainConfig.stage_objective
+<depthnormal.sfm.TrainConfig.stage_objective>`). Each step: DispNet predicts
+disparity at four scales, depth is its reciprocal (divided by its per-image mean
+with ``normalize_depth``), PoseExpNet predicts the pose 6-vectors (read with the
+``"euler"`` parametrization) and explainability logits, the objective is
+backpropagated through both networks, and Adam updates them at the learning rate
+of :func:`learning_rate_at`.
+
+A run directory receives ``config.json``, ``train.csv`` and ``val.csv``
+(:mod:`~depthnormal.sfm.runlog`), preview PNGs, and ``checkpoint.pt``
+(:mod:`~depthnormal.sfm.checkpoint`: models, optimizer, step, RNG states and
+configuration, written atomically).
+
+**Exact resumption.** The batch of every step is a pure function of the seed and
+the step (:class:`~depthnormal.sfm.StepBatchSampler`), the learning rate a
+function of the step, and a checkpoint holds every other state, so on the CPU a
+run resumed from a checkpoint produces the same losses, step for step, as the run
+that was never interrupted.
+
+**Distributed training** under ``torchrun``: see :mod:`~depthnormal.sfm.distributed`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+from torch.utils.data import DataLoader, Dataset
+
+from depthnormal.geometry.pose import pose_vec_to_matrix
+from depthnormal.losses.objective import DepthNormalLoss
+from depthnormal.sfm.checkpoint import (
+    capture_rng_state,
+    check_resumable,
+    load_checkpoint,
+    restore_rng_state,
+    save_checkpoint,
+    save_config,
+)
+from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.data.build import build_datasets
+from depthnormal.sfm.distributed import barrier, rank_and_world_size, unwrap, wrap
+from depthnormal.sfm.evaluate import evaluate_dataset
+from depthnormal.sfm.models import DispNet, PoseExpNet, disparity_to_depth
+from depthnormal.sfm.preview import training_preview
+from depthnormal.sfm.runlog import RunLogger, progress_bar
+from depthnormal.sfm.sampler import StepBatchSampler
+
+
+class TrainingDivergedError(RuntimeError):
+    """A loss term became NaN or infinite; the message names the step and the term.
+
+    Example:
+        >>> raise TrainingDivergedError("step 3: loss term 'smoothness' is nan; stopping")
+        Traceback (most recent call last):
+        ...
+        depthnormal.sfm.trainer.TrainingDivergedError: step 3: loss term 'smoothness' is nan; stopping
+    """
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns.
+
+    Attributes:
+        steps: steps completed.
+        losses: the total loss of every step run by this call (rank 0's batch).
+        checkpoint: path of the final checkpoint (None on ranks other than 0).
+        validation: the last validation metrics (rank 0), or an empty dict.
+        stopped_early: True when ``max_minutes`` ended the run.
+        seconds: wall-clock time of the training loop.
+        disp_net: the trained depth network (unwrapped from DDP).
+        pose_net: the trained pose/explainability network.
+
+    Example:
+        >>> nets = DispNet(width=0.125), PoseExpNet(width=0.125)
+        >>> result = TrainResult(3, [1.0, 0.9, 0.8], None, {}, False, 1.5, *nets)
+        >>> result.steps, result.losses[-1]
+        (3, 0.8)
+    """
+
+    steps: int
+    losses: list[float]
+    checkpoint: Path | None
+    validation: dict[str, float]
+    stopped_early: bool
+    seconds: float
+    disp_net: DispNet
+    pose_net: PoseExpNet
+
+
+def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
+    """The two networks of a run, initialized from ``config.seed``.
+
+    Example:
+        >>> disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
+        >>> disp_net.width, pose_net.num_sources, pose_net.explainability
+        (0.125, 2, True)
+    """
+    torch.manual_seed(config.seed)
+    disp = DispNet(width=config.net_width)
+    pose = PoseExpNet(
+        num_sources=config.sequence_length - 1,
+        width=config.net_width,
+        explainability=config.explainability,
+        translation_scale=config.translation_scale,
+    )
+    return disp, pose
+
+
+def training_step(
+    disp_net: nn.Module,
+    pose_net: nn.Module,
+    objective: DepthNormalLoss,
+    batch: dict[str, Tensor],
+    *,
+    normalize_depth: bool = False,
+) -> tuple[Tensor, dict[str, Tensor], dict[str, Any]]:
+    """One forward pass of both networks and the objective (no backward pass, no update).
+
+    Args:
+        disp_net: the depth network.
+        pose_net: the pose and explainability network.
+        objective: the stage's objective.
+        batch: ``target`` ``(B, 3, H, W)``, ``sources`` ``(B, S, 3, H, W)`` and
+            ``intrinsics`` ``(B, 3, 3)``.
+        normalize_depth: divide each depth map by its per-image mean first (see
+            :class:`~depthnormal.sfm.TrainConfig`).
+
+    Returns:
+        ``(total, terms, predictions)``: the total loss, its named terms, and the
+        predictions (``depths``, finest first; ``logits``; ``pose_vec``) for previews.
+
+    Example:
+        >>> disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
+        >>> K = torch.tensor([[30.0, 0.0, 35.5], [0.0, 30.0, 11.5], [0.0, 0.0, 1.0]])
+        >>> batch = {"target": torch.rand(1, 3, 24, 72), "sources": torch.rand(1, 2, 3, 24, 72),
+        ...          "intrinsics": K[None]}
+        >>> total, terms, predictions = training_step(disp_net, pose_net, DepthNormalLoss(), batch)
+        >>> total.dim(), len(predictions["depths"])
+        (0, 4)
+    """
+    target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
+    disparities = disp_net(target)
+    depths = [disparity_to_depth(d) for d in disparities]
+    if normalize_depth:
+        depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
+    pose_vec, logits = pose_net(target, sources)
+    poses = pose_vec_to_matrix(pose_vec, "euler")
+    total, terms = objective(target, sources, depths, poses, intrinsics, logits)
+    return total, terms, {"depths": depths, "logits": logits, "pose_vec": pose_vec}
+
+
+def learning_rate_at(config: TrainConfig, step: int) -> float:
+    """The learning rate of the step after ``step`` completed ones (linear warm-up, then constant).
+
+    Example:
+        >>> config = TrainConfig(learning_rate=1e-3, warmup_steps=4)
+        >>> [learning_rate_at(config, s) for s in (0, 1, 3, 4, 100)]
+        [0.00025, 0.0005, 0.001, 0.001, 0.001]
+    """
+    if step >= config.warmup_steps:
+        return config.learning_rate
+    return config.learning_rate * (step + 1) / config.warmup_steps
+
+
+def _collate(items: Sequence[dict[str, Tensor]]) -> dict[str, Tensor]:
+    return {
+        key: torch.stack([item[key] for item in items])
+        for key in items[0]
+        if isinstance(items[0][key], Tensor)
+    }
+
+
+def _check_finite(step: int, total: Tensor, terms: dict[str, Tensor]) -> None:
+    for name, value in (*terms.items(), ("total", total)):
+        if not bool(torch.isfinite(value)):
+            raise TrainingDivergedError(f"step {step}: loss term {name!r} is {value.item()}; stopping")
+
+
+def _validate(
+    disp_net: nn.Module, val_set: Dataset, config: TrainConfig, device: torch.device
+) -> dict[str, float]:
+    disp_net.eval()
+    metrics = evaluate_dataset(
+        disp_net, val_set, batch_size=config.batch_size, max_batches=config.val_batches or None, device=device
+    )
+    disp_net.train()
+    return metrics
+
+
+def _save(
+    path: Path,
+    disp_net: nn.Module,
+    pose_net: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    step: int,
+    config: TrainConfig,
+) -> None:
+    save_checkpoint(
+        path,
+        {
+            "step": step,
+            "disp_net": disp_net.state_dict(),
+            "pose_net": pose_net.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "rng": capture_rng_state(),
+            "config": config.to_dict(),
+        },
+    )
+
+
+def train(
+    config: TrainConfig,
+    *,
+    resume: str | os.PathLike[str] | None = None,
+    progress: bool = True,
+    datasets: tuple[Dataset, Dataset | None] | None = None,
+) -> TrainResult:
+    """Run (or resume) the two-stage training described by ``config``.
+
+    Args:
+        config: the run's configuration; ``out_dir`` receives logs and checkpoints.
+        resume: a checkpoint to continue from; its configuration must equal ``config``
+            up to logging and budget fields, except that a checkpoint still in stage 1
+            may continue under different stage-2 objective options
+            (:func:`~depthnormal.sfm.checkpoint.check_resumable`).
+        progress: show a tqdm progress bar (when tqdm is installed).
+        datasets: ``(train_set, val_set)`` to use instead of
+            :func:`~depthnormal.sfm.data.build_datasets` of ``config``: your own data,
+            or sets shared by several runs. Training items need the ``target``,
+            ``sources`` and ``intrinsics`` keys of
+            :class:`~depthnormal.synthetic.SyntheticSnippets` items, validation items
+            the keys of :class:`~depthnormal.synthetic.SyntheticEvaluation` items;
+            ``val_set`` may be None.
+
+    Returns:
+        A :class:`TrainResult`.
+
+    Raises:
+        TrainingDivergedError: when a loss term becomes NaN or infinite.
+        ValueError: on an empty dataset, or a checkpoint of another format or configuration.
+
+    Example:
+        >>> import dataclasses, tempfile
+        >>> from depthnormal.sfm import QUICK
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     config = dataclasses.replace(
+        ...         QUICK, height=24, width=72, net_width=0.125, train_sequences=1, frames_per_sequence=3,
+        ...         val_sequences=0, batch_size=1, stage1_steps=1, stage2_steps=1, out_dir=d)
+        ...     result = train(config, progress=False)
+        ...     written = sorted(p.name for p in result.checkpoint.parent.iterdir())
+        ...     [name for name in written if name.endswith((".pt", ".json", ".csv"))]
+        ['checkpoint.pt', 'config.json', 'train.csv']
+        >>> result.steps, len(result.losses)
+        (2, 2)
+    """
+    rank, world = rank_and_world_size()
+    device = torch.device(config.device)
+    state = None
+    if resume is not None:  # a checkpoint that cannot continue stops the run before any work
+        state = load_checkpoint(resume, map_location=device)
+        check_resumable(TrainConfig.from_dict(state["config"]), config, int(state["step"]))
+    out = Path(config.out_dir)
+    if rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        save_config(out / "config.json", config)
+
+    train_set, val_set = build_datasets(config) if datasets is None else datasets
+    if len(train_set) == 0:  # type: ignore[arg-type]
+        raise ValueError("the training set is empty")
+    disp_net, pose_net = build_models(config)
+    disp_net.to(device)
+    pose_net.to(device)
+    params = [*disp_net.parameters(), *pose_net.parameters()]
+    optimizer = torch.optim.Adam(
+        params, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
+    )
+    step = 0
+    if state is not None:
+        step = int(state["step"])
+        disp_net.load_state_dict(state["disp_net"])
+        pose_net.load_state_dict(state["pose_net"])
+        optimizer.load_state_dict(state["optimizer"])
+        restore_rng_state(state["rng"])
+    disp_net, pose_net = wrap(disp_net, world), wrap(pose_net, world)
+    objectives = {s: DepthNormalLoss(config.stage_objective(s)) for s in (1, 2)}
+
+    sampler = StepBatchSampler(
+        len(train_set),  # type: ignore[arg-type]
+        config.batch_size,
+        seed=config.seed,
+        start_step=step,
+        end_step=config.total_steps,
+        rank=rank,
+        world_size=world,
+    )
+    loader = DataLoader(train_set, batch_sampler=sampler, num_workers=config.num_workers, collate_fn=_collate)
+    logger = RunLogger(out, enabled=rank == 0, resume=resume is not None, flush_every=config.log_every)
+    bar = progress_bar(config.total_steps, step, enabled=progress and rank == 0)
+    losses: list[float] = []
+    validation: dict[str, float] = {}
+    stopped_early = False
+    started = time.perf_counter()
+    for indices_batch in loader:
+        batch = {k: v.to(device) for k, v in indices_batch.items()}
+        stage = 1 if step < config.stage1_steps else 2
+        disp_net.train()
+        pose_net.train()
+        total, terms, predictions = training_step(
+            disp_net, pose_net, objectives[stage], batch, normalize_depth=config.normalize_depth
+        )
+        _check_finite(step, total, terms)
+        optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        if config.max_grad_norm is not None:
+            torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
+        for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
+            group["lr"] = learning_rate_at(config, step)
+        optimizer.step()
+        step += 1
+        losses.append(total.item())
+        logger.log_step(step, stage, total, terms, time.perf_counter() - started)
+        if bar is not None:
+            bar.update(1)
+            if step % config.log_every == 0:
+                bar.set_postfix(stage=stage, loss=f"{total.item():.4f}")
+        finished = step == config.total_steps
+        over_budget = (
+            config.max_minutes is not None and (time.perf_counter() - started) > 60 * config.max_minutes
+        )
+        if rank == 0:
+            if val_set is not None and (
+                (config.val_every and step % config.val_every == 0) or finished or over_budget
+            ):
+                validation = _validate(unwrap(disp_net), val_set, config, device)
+                logger.log_validation(step, validation)
+            if (config.preview_every and step % config.preview_every == 0) or finished or over_budget:
+                training_preview(out / f"preview_{step:06d}.png", batch, predictions)
+            if (config.checkpoint_every and step % config.checkpoint_every == 0) or finished or over_budget:
+                _save(out / "checkpoint.pt", unwrap(disp_net), unwrap(pose_net), optimizer, step, config)
+        if over_budget and not finished:
+            stopped_early = True
+            break
+    if bar is not None:
+        bar.close()
+    logger.close()
+    barrier(world)
+    return TrainResult(
+        steps=step,
+        losses=losses,
+        checkpoint=(out / "checkpoint.pt") if rank == 0 else None,
+        validation=validation,
+        stopped_early=stopped_early,
+        seconds=time.perf_counter() - started,
+        disp_net=unwrap(disp_net),  # type: ignore[arg-type]
+        pose_net=unwrap(pose_net),  # type: ignore[arg-type]
+    )

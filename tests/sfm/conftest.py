@@ -1,0 +1,61 @@
+"""Fixtures of the pipeline tests: a tiny configuration, runs and a KITTI raw tree, each built once."""
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from depthnormal.sfm import TrainConfig, train
+from depthnormal.synthetic import render_sequence
+from depthnormal.synthetic.export import write_kitti_raw
+
+TINY = TrainConfig(
+    height=32,
+    width=104,
+    train_sequences=2,
+    frames_per_sequence=6,
+    val_sequences=1,
+    net_width=0.125,
+    stage1_steps=6,
+    stage2_steps=4,
+    val_every=0,
+    preview_every=0,
+    checkpoint_every=5,
+)
+
+
+@pytest.fixture(scope="session")
+def tiny():
+    """``tiny(folder, **changes)``: a configuration that trains in seconds, its run in ``folder/run``."""
+
+    def make(folder: Path, **changes) -> TrainConfig:
+        return dataclasses.replace(TINY, out_dir=str(Path(folder) / "run"), **changes)
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def stage1_run(tiny, tmp_path_factory):
+    """The tiny configuration trained through stage 1 only (6 steps)."""
+    return train(tiny(tmp_path_factory.mktemp("stage1"), stage2_steps=0), progress=False)
+
+
+@pytest.fixture(scope="session")
+def straight_run(tiny, tmp_path_factory):
+    """The tiny configuration trained through both stages without interruption (6 + 4 steps)."""
+    return train(tiny(tmp_path_factory.mktemp("straight")), progress=False)
+
+
+@pytest.fixture(scope="session")
+def kitti_size():
+    """``(H, W)`` of the KITTI trees."""
+    return 32, 104
+
+
+@pytest.fixture(scope="session")
+def raw_tree(tmp_path_factory, kitti_size):
+    """Three KITTI raw drives: 0001 and 0003 for training, 0002 (an Eigen test scene) held out."""
+    root = tmp_path_factory.mktemp("raw")
+    sequences = [render_sequence("street", seed, 6, *kitti_size) for seed in (0, 1, 2)]
+    drives = write_kitti_raw(root, sequences, first_drive=1, hold_frames=[2])
+    return root, sequences, drives
