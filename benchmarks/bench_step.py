@@ -5,7 +5,7 @@ Usage::
     python -m benchmarks.bench_step                       # the paper's size: 128x416, B=4, width 1
     python -m benchmarks.bench_step --height 64 --width 208 --net-width 0.25   # the quick recipe
 
-One training step is what :func:`depthnormal.sfm.train.train` does per batch: both
+One training step is what :func:`depthnormal.sfm.train` does per batch: both
 networks forward, the 4-scale objective, backward through everything, an Adam
 update. The baseline step uses the Eq. 7 objective (no d-n layers, the Zhou et
 al. baseline and our stage 1); the full step uses Eq. 9 (the paper's model,
@@ -16,6 +16,7 @@ throughput claim, and our target of at most 1.10 at the paper's size).
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import sys
 import time
@@ -24,20 +25,25 @@ import torch
 
 from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
-from depthnormal.sfm.models import count_parameters
-from depthnormal.sfm.train import TrainConfig, build_models, training_step
-from depthnormal.synthetic.datasets import SyntheticSnippets
+from depthnormal.sfm import RECIPES, build_models, count_parameters, training_step
+from depthnormal.synthetic import SyntheticSnippets
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = size_parser(__doc__)
     parser.add_argument("--net-width", type=float, default=1.0)
-    parser.add_argument("--recipe", default="paper", help="objective options of this recipe (default: paper)")
+    parser.add_argument(
+        "--recipe", choices=sorted(RECIPES), default="paper", help="objective of this recipe (default: paper)"
+    )
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
 
-    config = TrainConfig.from_recipe(
-        args.recipe, height=args.height, width=args.width, net_width=args.net_width, batch_size=args.batch
+    config = dataclasses.replace(
+        RECIPES[args.recipe],
+        height=args.height,
+        width=args.width,
+        net_width=args.net_width,
+        batch_size=args.batch,
     )
     data = SyntheticSnippets(1, args.batch + 2, 3, args.height, args.width)
     items = [data[i] for i in range(args.batch)]
@@ -46,8 +52,8 @@ def main(argv: list[str] | None = None) -> None:
     disp_net, pose_net = build_models(config)
     optimizer = torch.optim.Adam([*disp_net.parameters(), *pose_net.parameters()], lr=config.learning_rate)
     objectives = {
-        "baseline step (Eq. 7, no d-n)": DepthNormalLoss(config.objective_config(1)),
-        "full step (Eq. 9)": DepthNormalLoss(config.objective_config(2)),
+        "baseline step (Eq. 7, no d-n)": DepthNormalLoss(config.stage_objective(1)),
+        "full step (Eq. 9)": DepthNormalLoss(config.stage_objective(2)),
     }
 
     def step(objective: DepthNormalLoss) -> float:

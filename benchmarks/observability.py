@@ -1,18 +1,9 @@
-"""How much the photometric loss can see depth: an oracle check of the training data.
+"""How much the photometric loss can see depth, per scene family and frame stride.
 
-Self-supervised depth learns only what the view synthesis of Eq. 7 can tell
-apart. With the *true* relative poses, this script evaluates the photometric
-term of the quick recipe (SSIM 0.85 + L1, one scale, no mask) for
-
-* the ground-truth depth,
-* a constant depth (each image's true median): no structure at all,
-* the ground-truth depth doubled: the right structure at the wrong scale,
-
-and reports the *contrast* ``1 - L(truth) / L(constant)``: the fraction of the
-constant depth's loss that the true depth removes. Near zero, the loss barely
-prefers the truth, and a network has almost nothing to learn from. It depends
-on the parallax, so on the camera's motion between the snippet frames relative
-to the depth, and on the texture.
+Prints :func:`depthnormal.sfm.photometric_contrast` (the photometric term of the
+true, a constant and a doubled depth with the true poses, and the contrast
+``1 - L(truth) / L(constant)``) for the street and room scenes at several frame
+strides, next to the mean translation per frame over the median depth.
 
 Usage::
 
@@ -27,46 +18,10 @@ import argparse
 import torch
 
 from benchmarks.harness import machine, markdown_table
-from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
-from depthnormal.synthetic.datasets import SyntheticSnippets
+from depthnormal.sfm import photometric_contrast
+from depthnormal.synthetic import SyntheticSnippets
 
 STRIDES = (1, 2, 5, 10)
-
-
-def photometric_contrast(data: SyntheticSnippets, items: int = 16) -> dict[str, float]:
-    """Photometric loss of the true, a constant and a doubled depth, and the contrast.
-
-    Args:
-        data: snippets with ground-truth depth and poses.
-        items: snippets evaluated, evenly spaced over ``data``.
-
-    Returns:
-        ``{"truth", "constant", "doubled", "contrast"}``.
-    """
-    index = torch.linspace(0, len(data) - 1, min(items, len(data))).round().long().tolist()
-    batch = {
-        k: torch.stack([data[i][k] for i in index])
-        for k in ("target", "sources", "intrinsics", "poses", "depth")
-    }
-    objective = DepthNormalLoss(
-        ObjectiveConfig(
-            depth_normal=False, smoothness_weight=0.0, ssim_weight=0.85, explainability_weight=0.0
-        )
-    )
-
-    def photometric(depth: torch.Tensor) -> float:
-        _, terms = objective(batch["target"], batch["sources"], [depth], batch["poses"], batch["intrinsics"])
-        return terms["photometric"].item()
-
-    truth = batch["depth"]
-    median = truth.flatten(1).median(dim=1).values.view(-1, 1, 1, 1)
-    result = {
-        "truth": photometric(truth),
-        "constant": photometric(median.expand_as(truth)),
-        "doubled": photometric(2.0 * truth),
-    }
-    result["contrast"] = 1.0 - result["truth"] / result["constant"]
-    return result
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -14,8 +14,9 @@ writes, to ``--out``:
 
 Runs that differ only in their stage-2 objective share their stage-1 checkpoint:
 the trainer continues a stage-1 checkpoint under any stage-2 options, and the
-result equals an uninterrupted run's loss for loss (``tests/test_train.py``), so
-sharing is exact and saves most of the time.
+result equals an uninterrupted run's loss for loss (``tests/sfm/test_checkpoint.py``),
+so sharing is exact and saves most of the time. The tables come from
+:func:`depthnormal.sfm.summarize_ablations`.
 
 The defaults fit in about an hour on a 2-core CPU::
 
@@ -30,7 +31,6 @@ import argparse
 import dataclasses
 import json
 import math
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -39,31 +39,24 @@ from typing import Any
 import torch
 
 from depthnormal import DEFAULT_ALPHA
-from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor
-from depthnormal.sfm.train import TrainConfig, build_datasets, train
-from depthnormal.synthetic.datasets import SyntheticEvaluation
-
-# The paper's Table 1 rows, the full model, and the Eq. 7 baseline, as objective options.
-VARIANTS: dict[str, dict[str, Any]] = {
-    "Ours (no d-n) = Eq. 7 baseline": {"depth_normal": False},
-    "Ours (smooth no gradient)": {"smoothness_alpha": 0.0},
-    "Ours (no img grad for d-n)": {"layer_alpha": 0.0},
-    "Ours (no normal smooth)": {"normal_smoothness": False},
-    "Ours (full)": {},
-}
-BASELINE, FULL = "Ours (no d-n) = Eq. 7 baseline", "Ours (full)"
-# The alpha sweep of the d-n layers; 0 and the default are the rows above.
-SWEEP_ALPHAS = (0.0, 1.0, 10.0, DEFAULT_ALPHA)
-DEPTH_KEYS = ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")
-DEPTH_LABELS = ("Abs Rel", "Sq Rel", "RMSE", "RMSE log", "δ<1.25", "δ<1.25²", "δ<1.25³")
-NORMAL_KEYS = (
-    "normal_mean",
-    "normal_median",
-    "normal_within_11.25",
-    "normal_within_22.5",
-    "normal_within_30",
+from depthnormal.sfm import (
+    ABLATIONS,
+    BASELINE_ROW,
+    FULL_ROW,
+    QUICK,
+    TrainConfig,
+    constant_predictor,
+    evaluate_dataset,
+    evaluate_predictor,
+    results_from_summary,
+    summarize_ablations,
+    train,
 )
-NORMAL_LABELS = ("Mean°", "Median°", "<11.25°", "<22.5°", "<30°")
+from depthnormal.sfm.data import build_datasets
+from depthnormal.synthetic import SyntheticEvaluation
+
+# The alpha sweep of the d-n layers; 0 and the default are rows of ABLATIONS.
+SWEEP_ALPHAS = (0.0, 1.0, 10.0, DEFAULT_ALPHA)
 # The room camera moves ~1.7 cm per frame: at 64x208 the ground-truth depth lowers the
 # photometric loss only 3 % below a constant depth's (street: 52 %), so depth is
 # barely observable from neighboring frames. Every 5th frame gives 21 %
@@ -89,7 +82,7 @@ def _read_curve(path: Path) -> list[tuple[int, float]]:
 
 
 def _stage1_key(config: TrainConfig) -> str:
-    return json.dumps(dataclasses.asdict(config.objective_config(1).effective()), sort_keys=True, default=str)
+    return json.dumps(dataclasses.asdict(config.stage_objective(1).effective()), sort_keys=True, default=str)
 
 
 def run_family_seed(
@@ -112,7 +105,7 @@ def run_family_seed(
             base,
             family=family,
             seed=seed,
-            objective={**base.objective, **options},
+            objective=dataclasses.replace(base.objective, **options),
             **FAMILY_DATA[family],
             out_dir=str(out / family / f"seed{seed}" / _slug(name)),
         )
@@ -142,95 +135,6 @@ def run_family_seed(
     return results
 
 
-def _mean_std(values: list[float]) -> str:
-    if len(values) == 1:
-        return f"{values[0]:.3f}"
-    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
-
-
-def _table(
-    rows: dict[str, list[dict[str, float]]], keys: tuple[str, ...], labels: tuple[str, ...], fmt: str = "md"
-) -> str:
-    cells = {name: [_mean_std([m[k] for m in per_seed]) for k in keys] for name, per_seed in rows.items()}
-    if fmt == "rst":  # a list-table, for the docs
-        lines = [".. list-table::", "   :header-rows: 1", ""]
-        for row in (["Method", *labels], *([name, *c] for name, c in cells.items())):
-            lines += [f"   * - {row[0]}", *(f"     - {c}" for c in row[1:])]
-        return "\n".join(lines) + "\n"
-    lines = ["| Method | " + " | ".join(labels) + " |", "| --- " * (len(labels) + 1) + "|"]
-    lines += [f"| {name} | " + " | ".join(c) + " |" for name, c in cells.items()]
-    return "\n".join(lines)
-
-
-def _mean_curve(curves: list[list[tuple[int, float]]]) -> list[tuple[int, float]]:
-    steps = sorted(set.intersection(*(set(s for s, _ in c) for c in curves))) if curves else []
-    lookup = [dict(c) for c in curves]
-    return [(s, statistics.mean(d[s] for d in lookup)) for s in steps]
-
-
-def _heading(text: str, fmt: str) -> str:
-    return f"\n{text}\n{'~' * len(text)}\n" if fmt == "rst" else f"\n### {text}\n"
-
-
-def from_summary(summary: dict[str, Any]) -> dict[str, dict[int, dict[str, Any]]]:
-    """Per-seed results rebuilt from a ``results.json`` summary (curves: the seed mean)."""
-    rebuilt: dict[str, dict[int, dict[str, Any]]] = {}
-    for family, fam in summary.items():
-        count = len(next(iter(fam["test"].values())))
-        rebuilt[family] = {
-            i: {
-                name: {"test": per_seed[i], "curve": [tuple(x) for x in fam["curves"].get(name, [])]}
-                for name, per_seed in fam["test"].items()
-            }
-            for i in range(count)
-        }
-    return rebuilt
-
-
-def steps_to_reach(curve: list[tuple[int, float]], target: float) -> int | None:
-    """First validation step whose Abs Rel is at most ``target`` (None: never)."""
-    return next((s for s, v in curve if v <= target), None)
-
-
-def summarize(
-    all_results: dict[str, dict[int, dict[str, Any]]], sweep: dict[str, str], fmt: str = "md"
-) -> tuple[str, dict]:
-    """Tables (Markdown, or reStructuredText with ``fmt="rst"``) and a JSON summary."""
-    parts: list[str] = []
-    summary: dict[str, Any] = {}
-    for family, by_seed in all_results.items():
-        seeds = sorted(by_seed)
-        names = list(by_seed[seeds[0]])
-        rows = {n: [by_seed[s][n]["test"] for s in seeds] for n in names}
-        table_rows = {n: r for n, r in rows.items() if n in VARIANTS or n.startswith("constant")}
-        parts.append(_heading(f"{family}: depth (Table 1 layout; {len(seeds)} seeds, mean ± std)", fmt))
-        parts.append(_table(table_rows, DEPTH_KEYS, DEPTH_LABELS, fmt))
-        parts.append(_heading(f"{family}: normals (Table 3 layout)", fmt))
-        parts.append(_table(table_rows, NORMAL_KEYS, NORMAL_LABELS, fmt))
-        curves = {n: _mean_curve([by_seed[s][n]["curve"] for s in seeds]) for n in names if n in VARIANTS}
-        family_summary: dict[str, Any] = {"test": rows, "curves": curves}
-        if BASELINE in curves and FULL in curves and curves[BASELINE]:
-            target = curves[BASELINE][-1][1]
-            reach = steps_to_reach(curves[FULL], target)
-            baseline_reach = steps_to_reach(curves[BASELINE], target)
-            family_summary["steps_to_reach_baseline_final"] = {"full": reach, "baseline": baseline_reach}
-            reached = f"step {reach}" if reach is not None else "not within the budget"
-            parts.append(
-                f"\nFull model reaches the baseline's final validation Abs Rel ({target:.4f}, mean over "
-                f"seeds) at {reached}; the baseline first reaches it at step {baseline_reach}.\n"
-            )
-        if any(n in rows for n in sweep.values() if n not in VARIANTS):
-            parts.append(_heading(f"{family}: alpha of the d-n layers (full model otherwise)", fmt))
-            sweep_rows = {f"alpha = {a}": rows[n] for a, n in sweep.items() if n in rows}
-            keys = ("abs_rel", "rmse", "a1", "normal_mean", "normal_median", "normal_within_11.25")
-            parts.append(
-                _table(sweep_rows, keys, ("Abs Rel", "RMSE", "δ<1.25", "Mean°", "Median°", "<11.25°"), fmt)
-            )
-        summary[family] = family_summary
-        parts.append("")
-    return "\n".join(parts), summary
-
-
 def plot_curves(summary: dict[str, Any], path: Path) -> None:
     """Validation Abs Rel against steps, one panel per family, one line per variant."""
     import matplotlib
@@ -243,7 +147,9 @@ def plot_curves(summary: dict[str, Any], path: Path) -> None:
     for ax, family in zip(axes[0], families, strict=True):
         for name, curve in summary[family]["curves"].items():
             if curve:
-                ax.plot(*zip(*curve, strict=True), label=name, lw=1.5 if name in (BASELINE, FULL) else 1.0)
+                ax.plot(
+                    *zip(*curve, strict=True), label=name, lw=1.5 if name in (BASELINE_ROW, FULL_ROW) else 1.0
+                )
         ax.set_title(f"{family} (validation, mean over seeds)")
         ax.set_xlabel("training step")
         ax.set_ylabel("Abs Rel")
@@ -262,7 +168,7 @@ def alpha_sweep() -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
         if alpha == 0.0:
             names[str(alpha)] = "Ours (no img grad for d-n)"
         elif math.isclose(alpha, DEFAULT_ALPHA):
-            names[str(alpha)] = FULL
+            names[str(alpha)] = FULL_ROW
         else:
             name = f"Ours (d-n alpha = {alpha:g})"
             variants[name] = {"layer_alpha": alpha}
@@ -295,7 +201,8 @@ def main(argv: list[str] | None = None) -> None:
         args.families, args.seeds, args.height, args.width, args.net_width = ["street"], [0], 32, 104, 0.125
         args.stage1_steps, args.stage2_steps, args.val_every, args.test_scenes = 20, 10, 10, 2
         args.sweep_families = ["street"]
-    base = TrainConfig(
+    base = dataclasses.replace(
+        QUICK,
         height=args.height,
         width=args.width,
         net_width=args.net_width,
@@ -314,7 +221,7 @@ def main(argv: list[str] | None = None) -> None:
     for family in args.families:
         all_results[family] = {}
         for seed in args.seeds:
-            variants = {**VARIANTS, **(sweep_variants if family in args.sweep_families else {})}
+            variants = {**ABLATIONS, **(sweep_variants if family in args.sweep_families else {})}
             all_results[family][seed] = run_family_seed(
                 base, family, seed, variants, args.out, args.test_scenes
             )
@@ -338,8 +245,8 @@ def write_outputs(
     extra: dict[str, Any],
 ) -> None:
     """``results.md``, ``results.rst`` (for the docs), ``results.json`` and the plot."""
-    tables, summary = summarize(all_results, sweep)
-    rst, _ = summarize(all_results, sweep, fmt="rst")
+    tables, summary = summarize_ablations(all_results, sweep)
+    rst, _ = summarize_ablations(all_results, sweep, fmt="rst")
     (out / "results.md").write_text(header + "\n" + tables)
     (out / "results.rst").write_text(rst)
     record = {**extra, "header": header, "sweep": sweep, "results": summary}
@@ -358,7 +265,7 @@ def tables_from(path: Path) -> None:
         markdown.read_text().splitlines()[0] + "\n" if markdown.is_file() else ""
     )
     sweep = record.get("sweep") or alpha_sweep()[1]
-    write_outputs(from_summary(record["results"]), sweep, path.parent, header, extra)
+    write_outputs(results_from_summary(record["results"]), sweep, path.parent, header, extra)
 
 
 if __name__ == "__main__":

@@ -13,11 +13,11 @@ The same steps with the command line: ``depthnormal prepare-kitti``,
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
-from depthnormal.sfm.data.kitti import KittiEigenTest, prepare_kitti
-from depthnormal.sfm.evaluate import evaluate_dataset, metrics_table, write_results
-from depthnormal.sfm.train import TrainConfig, train
+from depthnormal.sfm import PAPER, evaluate_dataset, metrics_table, train, write_results
+from depthnormal.sfm.data import KittiEigenTest, prepare_kitti
 
 
 def main() -> None:
@@ -27,17 +27,16 @@ def main() -> None:
     parser.add_argument("--raw", type=Path, required=True, help="KITTI raw root")
     parser.add_argument("--eigen-list", type=Path, required=True)
     parser.add_argument("--out", type=Path, default=Path("runs/kitti"))
-    paper = TrainConfig.from_recipe("paper")
-    parser.add_argument("--stage1-steps", type=int, default=paper.stage1_steps)
-    parser.add_argument("--stage2-steps", type=int, default=paper.stage2_steps)
-    parser.add_argument("--net-width", type=float, default=paper.net_width)
+    parser.add_argument("--stage1-steps", type=int, default=PAPER.stage1_steps)
+    parser.add_argument("--stage2-steps", type=int, default=PAPER.stage2_steps)
+    parser.add_argument("--net-width", type=float, default=PAPER.net_width)
     args = parser.parse_args()
 
     prepared = args.out / "prepared"
     if not (prepared / "train.txt").is_file():
-        print(prepare_kitti(args.raw, prepared, height=paper.height, width=paper.width))
-    config = TrainConfig.from_recipe(
-        "paper",
+        print(prepare_kitti(args.raw, prepared, height=PAPER.height, width=PAPER.width))
+    config = dataclasses.replace(
+        PAPER,
         data="kitti",
         data_dir=str(prepared),
         net_width=args.net_width,
@@ -50,7 +49,7 @@ def main() -> None:
     test_set = KittiEigenTest(args.raw, args.eigen_list)
     rows = {
         "ours": evaluate_dataset(
-            result.disp_net, test_set, crop="eigen", max_depth=80.0, input_size=(paper.height, paper.width)
+            result.disp_net, test_set, crop="eigen", max_depth=80.0, input_size=(PAPER.height, PAPER.width)
         )
     }
     write_results(args.out / "eigen", rows, {"split": "eigen", "crop": "eigen", "cap": 80})

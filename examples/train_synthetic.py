@@ -11,10 +11,18 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import typing
 
-from depthnormal.sfm.evaluate import constant_predictor, evaluate_dataset, evaluate_predictor, metrics_table
-from depthnormal.sfm.train import TrainConfig, train
-from depthnormal.synthetic.datasets import SyntheticEvaluation
+from depthnormal.sfm import (
+    QUICK,
+    constant_predictor,
+    evaluate_dataset,
+    evaluate_predictor,
+    metrics_table,
+    train,
+)
+from depthnormal.sfm.config import Family
+from depthnormal.synthetic import SyntheticEvaluation
 
 
 def main() -> None:
@@ -22,13 +30,13 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--out", default="runs/example")
-    parser.add_argument("--stage1-steps", type=int, default=TrainConfig.stage1_steps)
-    parser.add_argument("--stage2-steps", type=int, default=TrainConfig.stage2_steps)
-    parser.add_argument("--family", default="street", choices=("street", "room", "mixed"))
+    parser.add_argument("--stage1-steps", type=int, default=QUICK.stage1_steps)
+    parser.add_argument("--stage2-steps", type=int, default=QUICK.stage2_steps)
+    parser.add_argument("--family", default=QUICK.family, choices=typing.get_args(Family))
     args = parser.parse_args()
 
     config = dataclasses.replace(
-        TrainConfig(),
+        QUICK,
         out_dir=args.out,
         stage1_steps=args.stage1_steps,
         stage2_steps=args.stage2_steps,

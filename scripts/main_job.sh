@@ -17,6 +17,6 @@ python -c "import torch" 2>/dev/null || python -m pip install --quiet "torch==2.
 python -m pip install --quiet -e ".[sfm]"
 
 out="${1:-runs/main}"
-depthnormal train --out-dir "$out"
+depthnormal train --recipe quick --out-dir "$out"
 depthnormal evaluate "$out/checkpoint.pt" --scenes 16
 echo "previews: $(ls "$out"/preview_*.png | tr '\n' ' ')"
