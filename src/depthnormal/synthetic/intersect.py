@@ -2,7 +2,7 @@ r"""Ray-primitive intersection kernels on flat lists of (primitive, ray) pairs.
 
 A ray is :math:`X(t) = o + t\,d`; the *ray parameter* ``t`` is measured in units of
 ``|d|``. A renderer tests each primitive only against the rays that may meet it (see
-:func:`depthnormal.synthetic.render.render_frame`), and
+:func:`depthnormal.synthetic.render_frame`), and
 :func:`depthnormal.synthetic.raycast.cast_rays` tests all pairs: both give bit-identical
 ray parameters for the same pair.
 
