@@ -18,7 +18,7 @@ def scene():
 
 @pytest.mark.parametrize(("alpha", "bound"), [(0.0, 0.1), (10.0, 0.5)])
 def test_median_angle_to_plane_fit_on_real_depth(scene, alpha, bound):
-    # Measured here: median 0.026 deg (alpha = 0) and 0.155 deg (alpha = 10), 3x3 windows.
+    # Measured here: median 0.014 deg (alpha = 0) and 0.088 deg (alpha = 10), 3x3 windows.
     image, depth, measured, K = scene
     ours = depth_to_normal(depth, K, image, alpha=alpha)
     reference = plane_fit_normal(depth, K, image, alpha=alpha)
