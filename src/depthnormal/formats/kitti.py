@@ -21,8 +21,7 @@ integers, the library's convention) and keeps the nearest point where several la
 one pixel. ``legacy=True`` instead reproduces the public export scripts exactly:
 points with Velodyne ``x < 0`` are dropped first, the pixel index is
 ``round(u) - 1`` (their comment: "to get the exact same value as KITTI matlab code"),
-and negative depths are zeroed at the end. The next stage's Eigen-split evaluation
-chooses which one to use and says why; fixtures written by
+and negative depths are zeroed at the end. Fixtures written by
 :mod:`depthnormal.synthetic.export` round-trip exactly with the default.
 
 Arrays here are numpy (file data); :func:`project_velodyne` also accepts tensors.
