@@ -24,7 +24,7 @@ NAMESPACES = {
     "depthnormal.formats.kitti": "depthnormal.formats.kitti",
     "depthnormal.synthetic": "depthnormal.synthetic",
     "depthnormal.synthetic.export": "depthnormal.synthetic.export",
-    # "depthnormal.sfm": "depthnormal.sfm",
+    "depthnormal.sfm": "depthnormal.sfm",
     "depthnormal.sfm.data": "depthnormal.sfm.data",
 }
 

@@ -89,6 +89,15 @@ class ObjectiveConfig:
             docs page).
         neighbors: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
+
+    Example:
+        >>> baseline = ObjectiveConfig(depth_normal=False)  # Eq. 7, Table 1's "no d-n" row
+        >>> ObjectiveConfig().lambda_g == ObjectiveConfig().smoothness_weight  # the paper's lambda_g
+        True
+        >>> ObjectiveConfig(neighbors=6)
+        Traceback (most recent call last):
+        ...
+        ValueError: neighbors must be 4 or 8, got 6
     """
 
     depth_normal: bool = True
