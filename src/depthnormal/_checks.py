@@ -168,3 +168,20 @@ def check_mask(mask: Tensor | None, name: str, reference: Tensor, reference_name
     else:
         check_like(mask, name, reference, reference_name, channels=1)
     return mask
+
+
+def check_sequence_length(sequence_length: int) -> None:
+    """Raise ``ValueError`` unless ``sequence_length`` is odd and at least 3 (the target in the middle).
+
+    The one check of a snippet length: synthetic snippets and exports, the training
+    configuration, KITTI preparation and loading.
+
+    Example:
+        >>> check_sequence_length(5)
+        >>> check_sequence_length(4)
+        Traceback (most recent call last):
+        ...
+        ValueError: sequence_length must be odd and >= 3, got 4
+    """
+    if not isinstance(sequence_length, int) or sequence_length < 3 or sequence_length % 2 == 0:
+        raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length!r}")

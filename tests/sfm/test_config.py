@@ -5,9 +5,10 @@ import typing
 
 import pytest
 
+from depthnormal._checks import check_sequence_length
 from depthnormal.losses import ObjectiveConfig
 from depthnormal.sfm import PAPER, QUICK, RECIPES, TrainConfig, load_config, save_config
-from depthnormal.sfm.config import QUICK_OBJECTIVE, check_sequence_length
+from depthnormal.sfm.config import QUICK_OBJECTIVE
 
 
 def test_recipes_are_named_configurations_of_the_paper_and_the_quick_settings():

@@ -33,6 +33,7 @@ import typing
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from depthnormal._checks import check_sequence_length
 from depthnormal.losses.objective import ObjectiveConfig
 from depthnormal.sfm.models import check_image_size
 
@@ -45,22 +46,6 @@ Device = Literal["cpu", "cuda"]
 
 #: The objective of :data:`QUICK`: SSIM + L1 photometric term and the paper's regularizers / 50.
 QUICK_OBJECTIVE = ObjectiveConfig(ssim_weight=0.85, smoothness_weight=0.01, normal_weight=0.02)
-
-
-def check_sequence_length(sequence_length: int) -> None:
-    """Raise ``ValueError`` unless ``sequence_length`` is odd and at least 3 (the target in the middle).
-
-    The one check of a snippet length in the pipeline (configuration, KITTI preparation and loading).
-
-    Example:
-        >>> check_sequence_length(5)
-        >>> check_sequence_length(4)
-        Traceback (most recent call last):
-        ...
-        ValueError: sequence_length must be odd and >= 3, got 4
-    """
-    if not isinstance(sequence_length, int) or sequence_length < 3 or sequence_length % 2 == 0:
-        raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length!r}")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from typing import Any
 import torch
 from torch.utils.data import Dataset
 
-from depthnormal._checks import check_positive_int
+from depthnormal._checks import check_positive_int, check_sequence_length
 from depthnormal.synthetic.scene import FAMILIES
 from depthnormal.synthetic.sequence import SyntheticSequence, relative_pose, render_sequence
 
@@ -175,8 +175,7 @@ class SyntheticSnippets(Dataset):
         check_positive_int(frames_per_sequence, "frames_per_sequence")
         check_positive_int(sequence_length, "sequence_length")
         check_positive_int(frame_stride, "frame_stride")
-        if sequence_length < 3 or sequence_length % 2 == 0:
-            raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length}")
+        check_sequence_length(sequence_length)
         span = (sequence_length - 1) * frame_stride + 1
         if frames_per_sequence < span:
             raise ValueError(

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from depthnormal._checks import check_sequence_length
 from depthnormal.formats.kitti import (
     project_velodyne,
     read_kitti_calibration,
@@ -34,7 +35,6 @@ from depthnormal.formats.kitti import (
     velodyne_to_image,
 )
 from depthnormal.geometry.camera import scale_intrinsics
-from depthnormal.sfm.config import check_sequence_length
 from depthnormal.sfm.data._io import read_image, resize, save_image
 from depthnormal.sfm.data.eigen import EIGEN_TEST_SCENES
 

@@ -27,8 +27,8 @@ import torch
 from torch import Tensor
 from torch.utils.data import Dataset
 
+from depthnormal._checks import check_sequence_length
 from depthnormal.geometry.camera import scale_intrinsics
-from depthnormal.sfm.config import check_sequence_length
 from depthnormal.sfm.data._io import evaluation_item, read_image, resize
 
 

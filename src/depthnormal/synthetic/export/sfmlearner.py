@@ -9,6 +9,7 @@ from typing import Literal
 
 import numpy as np
 
+from depthnormal._checks import check_sequence_length
 from depthnormal.synthetic.export._images import _save_image
 from depthnormal.synthetic.sequence import SyntheticSequence
 from depthnormal.viz import to_uint8
@@ -69,8 +70,7 @@ def write_sfmlearner(
         ...     write_sfmlearner(d, seqs, val_fraction=0.5)
         {'train': ['room_0000000 000001'], 'val': ['room_0000001 000001']}
     """
-    if sequence_length < 3 or sequence_length % 2 == 0:
-        raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length}")
+    check_sequence_length(sequence_length)
     if not 0.0 <= val_fraction < 1.0:
         raise ValueError(f"val_fraction must lie in [0, 1), got {val_fraction}")
     if image_format not in ("jpg", "png"):
