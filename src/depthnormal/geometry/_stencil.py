@@ -10,7 +10,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from depthnormal._edges import color_difference, edge_weight
+from depthnormal._edges import edge_weight
 
 __all__: list[str] = []
 
@@ -53,9 +53,11 @@ def inside(height: int, width: int, offset: Offset, device: torch.device, scale:
 
 
 def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) -> dict[Offset, Tensor]:
-    """``mean_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
+    """``sum_c |I(x + o) - I(x)|`` for each offset ``o * scale``, each ``(B, 1, H, W)``.
 
-    The difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
+    A channel *sum*: callers fold the ``1 / C`` of the channel mean in the edge weight
+    (:mod:`depthnormal._edges`) into ``alpha``, one division fewer per offset. The
+    difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
     ``x - o``, so only one offset of each opposite pair is computed (on the padded
     grid) and the other is a shifted view of it. Reads outside the image see the
     replicated border and must be masked by the caller.
@@ -76,9 +78,8 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
             # Rows/cols a of the padded grid where a and a + o both lie inside it.
             r0, r1 = max(0, -dv), hp - max(0, dv)
             c0, c1 = max(0, -du), wp - max(0, du)
-            diff = color_difference(
-                padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du], padded[..., r0:r1, c0:c1]
-            )
+            moved = padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
+            diff = (moved - padded[..., r0:r1, c0:c1]).abs().sum(dim=1, keepdim=True)
             # Image pixel x sits at padded a = x + s; its -o neighbor's map is read at a - o.
             out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
             opposite = (-o[0], -o[1])

@@ -224,7 +224,9 @@ def depth_to_normal(
     if image is not None and alpha > 0:
         used = tuple(sorted({o for pair in pairs for o in pair}))
         differences = image_differences(image.to(dtype), used, dilation)
-    weights = _pair_weights(pairs, masks, differences, alpha, dtype)
+    # image_differences sums over channels; the channel mean folds into alpha.
+    channels = 1 if image is None else image.shape[1]
+    weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
 
     neighbor: dict[Offset, Tensor] = {}
     step: dict[Offset, Tensor] = {}

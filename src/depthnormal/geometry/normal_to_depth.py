@@ -167,7 +167,8 @@ def normal_to_depth(
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
-        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha)
+        # A channel sum: the channel mean folds into alpha.
+        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha / image.shape[1])
     else:
         weights = [m.to(dtype) for m in valid]
     numerator = weights[0] * candidates[0]
