@@ -30,4 +30,7 @@ def color_difference(a: Tensor, b: Tensor) -> Tensor:
 def edge_weight(difference: Tensor, alpha: float, *, max_exponent: float = math.inf) -> Tensor:
     """``exp(-alpha * difference)``, the exponent capped at ``max_exponent``."""
     with torch.no_grad():
-        return torch.exp(-(alpha * difference).clamp(max=max_exponent))
+        exponent = alpha * difference
+        if max_exponent < math.inf:
+            exponent = exponent.clamp(max=max_exponent)
+        return torch.exp(-exponent)
