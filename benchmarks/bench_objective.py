@@ -8,7 +8,9 @@ Usage::
 Prints median forward and forward+backward times (ms) of ``inverse_warp`` and of
 ``DepthNormalLoss`` with the d-n layers on (Eq. 9, the paper's full model) and off
 (Eq. 7, the Zhou et al. baseline), eager and under ``torch.compile``, all in one
-process, and the ratio full / baseline. Gradients flow to the depths, the pose
+process, and the ratio full / baseline. The eager full model runs once more with the
+value checks off (``depthnormal.disable_checks()``: no host reads; under
+``torch.compile`` they are always skipped). Gradients flow to the depths, the pose
 vectors and the explainability logits, as in training.
 """
 
@@ -19,7 +21,7 @@ import sys
 import torch
 
 from benchmarks.harness import machine, markdown_table, median_ms, size_parser
-from depthnormal import inverse_warp, pose_vec_to_matrix
+from depthnormal import disable_checks, inverse_warp, pose_vec_to_matrix
 from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
 
 
@@ -65,15 +67,26 @@ def main(argv: list[str] | None = None) -> None:
         warped, _ = inverse_warp(src[:, 0], d, pose_vec_to_matrix(v[:, 0], "euler"), K)
         return warped
 
+    def without_checks(fn):
+        def run(*xs):
+            with disable_checks():
+                return fn(*xs)
+
+        return run
+
+    checks_off = "objective, Eq. 9 full model, checks off"
     cases = {
         "inverse_warp (1 source, full scale)": (warp, [depths[0], vec]),
         "objective, Eq. 7 baseline (no d-n)": (objective(ObjectiveConfig(depth_normal=False)), leaves),
         "objective, Eq. 9 full model": (objective(ObjectiveConfig()), leaves),
+        checks_off: (without_checks(objective(ObjectiveConfig())), leaves),
     }
     modes = ["eager"] if args.no_compile else ["eager", "compiled"]
     rows, times = [], {}
     for mode in modes:
         for name, (fn, inputs) in cases.items():
+            if mode == "compiled" and name == checks_off:
+                continue
             f = torch.compile(fn, fullgraph=True, dynamic=False) if mode == "compiled" else fn
             grads = [x.detach().clone().requires_grad_(True) for x in inputs]
 

@@ -1,26 +1,90 @@
-"""Input checks shared by every public op.
+"""Input checks shared by every public op, and the switch for the value checks.
 
 Each check names the argument, what was expected and what was given, in the
-style of ``kornia.core.check``. Shape, dtype and device checks always run.
-Checks that read tensor *values* (positivity, finiteness, singular intrinsics)
-run in eager mode only: under ``torch.compile`` they would force a graph break
-(and a device synchronisation), so they are skipped there and the caller is
-trusted.
+style of ``kornia.core.check``. Shape, dtype and device checks always run: they
+read metadata only. Checks that read tensor *values* (positivity, finiteness,
+singular intrinsics, rigid poses) copy a result to the host, which on a GPU waits
+for the stream to finish. They run unless they are switched off -- for the whole
+process with :func:`set_checks`, or for a block with :func:`disable_checks` -- and
+never while ``torch.compile`` traces (a host read would break the graph). With
+them off, no op of the core library reads a tensor value on the host, and the
+caller answers for valid inputs.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 import torch
 from torch import Tensor
 
-__all__: list[str] = []
+__all__ = ["checks_enabled", "disable_checks", "set_checks"]
+
+_value_checks = True
 
 
-def values_checked() -> bool:
-    """Whether value checks run: in eager mode yes, while compiling no."""
-    return not torch.compiler.is_compiling()
+def set_checks(enabled: bool) -> None:
+    """Switch the value checks of every op on or off for the whole process.
+
+    Args:
+        enabled: ``True`` (the default state) checks input values; ``False`` skips
+            those checks, so that no op forces a host synchronization.
+
+    Example:
+        >>> import depthnormal
+        >>> depthnormal.set_checks(False)
+        >>> depthnormal.checks_enabled()
+        False
+        >>> depthnormal.set_checks(True)
+    """
+    if not isinstance(enabled, bool):
+        raise TypeError(f"enabled must be a bool, got {type(enabled).__name__}")
+    global _value_checks
+    _value_checks = enabled
+
+
+def checks_enabled() -> bool:
+    """Whether value checks run now (switched on, and not inside ``torch.compile`` tracing).
+
+    Example:
+        >>> import depthnormal
+        >>> depthnormal.checks_enabled()
+        True
+        >>> with depthnormal.disable_checks():
+        ...     depthnormal.checks_enabled()
+        False
+    """
+    return _value_checks and not torch.compiler.is_compiling()
+
+
+@contextmanager
+def disable_checks() -> Iterator[None]:
+    """Skip the value checks inside a ``with`` block; the previous setting returns after it.
+
+    Shape, dtype and device checks still run. Inside the block non-finite or
+    non-positive depth, singular intrinsics and non-rigid poses are not detected,
+    and no op forces a host synchronization.
+
+    Example:
+        >>> import torch, depthnormal
+        >>> K = torch.tensor([[50.0, 0.0, 7.5], [0.0, 50.0, 5.5], [0.0, 0.0, 1.0]])
+        >>> with depthnormal.disable_checks():
+        ...     normals = depthnormal.depth_to_normal(torch.ones(1, 1, 12, 16), K)
+        >>> tuple(normals.shape)
+        (1, 3, 12, 16)
+    """
+    global _value_checks
+    previous = _value_checks
+    _value_checks = False
+    try:
+        yield
+    finally:
+        _value_checks = previous
+
+
+# The name the ops use: whether to read values now.
+values_checked = checks_enabled
 
 
 def _fmt_shape(shape: Sequence[int]) -> str:
