@@ -13,6 +13,7 @@ caller answers for valid inputs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
@@ -104,8 +105,14 @@ def check_floating(x: Tensor, name: str) -> None:
         raise TypeError(f"{name} must have a floating dtype, got {x.dtype}")
 
 
-def check_map(x: object, name: str, channels: int | None = None) -> Tensor:
-    """Check a floating ``(B, C, H, W)`` map, with ``C == channels`` when given."""
+def check_finite(x: Tensor, name: str) -> None:
+    """Raise ``ValueError`` if ``x`` holds NaN or inf (a value check: skipped when checks are off)."""
+    if values_checked() and not bool(torch.isfinite(x).all()):
+        raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
+
+
+def check_map(x: object, name: str, channels: int | None = None, *, finite: bool = True) -> Tensor:
+    """Check a floating ``(B, C, H, W)`` map, with ``C == channels`` when given, finite unless told."""
     x = check_tensor(x, name)
     if x.dim() != 4:
         expected = "(B, C, H, W)" if channels is None else f"(B, {channels}, H, W)"
@@ -113,6 +120,8 @@ def check_map(x: object, name: str, channels: int | None = None) -> Tensor:
     if channels is not None and x.shape[1] != channels:
         raise ValueError(f"{name} must have shape (B, {channels}, H, W), got {_fmt_shape(x.shape)}")
     check_floating(x, name)
+    if finite:
+        check_finite(x, name)
     return x
 
 
@@ -125,10 +134,16 @@ def check_same_device(x: Tensor, name: str, reference: Tensor, reference_name: s
 
 
 def check_like(
-    x: Tensor, name: str, reference: Tensor, reference_name: str, *, channels: int | None = None
+    x: Tensor,
+    name: str,
+    reference: Tensor,
+    reference_name: str,
+    *,
+    channels: int | None = None,
+    finite: bool = True,
 ) -> None:
     """Check that a map matches ``reference`` in batch size, height, width and device."""
-    check_map(x, name, channels)
+    check_map(x, name, channels, finite=False)
     check_same_device(x, name, reference, reference_name)
     if x.shape[0] != reference.shape[0] or x.shape[-2:] != reference.shape[-2:]:
         c = "C" if channels is None else str(channels)
@@ -137,6 +152,8 @@ def check_like(
             f"{name} must have shape ({b}, {c}, {h}, {w}) to match {reference_name}, "
             f"got {_fmt_shape(x.shape)}"
         )
+    if finite:
+        check_finite(x, name)
 
 
 def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Tensor:
@@ -147,11 +164,8 @@ def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Ten
         raise ValueError(f"{name} must be at least {min_size}x{min_size} pixels, got {h}x{w}")
     if depth.shape[0] == 0:
         raise ValueError(f"{name} must have a non-empty batch, got {_fmt_shape(depth.shape)}")
-    if values_checked():
-        if not bool(torch.isfinite(depth).all()):
-            raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
-        if not bool((depth > 0).all()):
-            raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
+    if values_checked() and not bool((depth > 0).all()):
+        raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
     return depth
 
 
@@ -228,7 +242,7 @@ def check_mask(mask: Tensor | None, name: str, reference: Tensor, reference_name
         return None
     mask = check_tensor(mask, name)
     if mask.dtype == torch.bool:
-        check_like(mask.to(reference.dtype), name, reference, reference_name, channels=1)
+        check_like(mask.to(reference.dtype), name, reference, reference_name, channels=1, finite=False)
     else:
         check_like(mask, name, reference, reference_name, channels=1)
     return mask
@@ -249,3 +263,17 @@ def check_sequence_length(sequence_length: int) -> None:
     """
     if not isinstance(sequence_length, int) or sequence_length < 3 or sequence_length % 2 == 0:
         raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length!r}")
+
+
+def check_number(
+    value: object, name: str, *, low: float, high: float = math.inf, strict: bool = False
+) -> float:
+    """Check a finite real option ``>= low`` (``> low`` when ``strict``) and ``<= high``; return it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+    value = float(value)
+    above = value > low if strict else value >= low
+    if not (above and value <= high and math.isfinite(value)):
+        bound = f"{'>' if strict else '>='} {low}" + (f" and <= {high}" if high < math.inf else "")
+        raise ValueError(f"{name} must be a finite number {bound}, got {value}")
+    return value

@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int
+from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int, values_checked
 from depthnormal._dtype import working_dtype
 from depthnormal._edges import color_difference, edge_weight
 
@@ -37,6 +37,9 @@ def _check_valid(depth: Tensor, valid: Tensor) -> None:
         raise ValueError(f"valid must have the shape of depth {tuple(depth.shape)}, got {shape}")
     if not bool(valid.flatten(1).any(dim=1).all()):
         raise ValueError("valid must mark at least one pixel of every image")
+    # Values under holes are ignored (they may be NaN or inf); measured ones must be finite.
+    if values_checked() and not bool(torch.isfinite(depth[valid.bool()]).all()):
+        raise ValueError("depth must be finite where valid is true, got NaN or inf values")
 
 
 def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
@@ -58,7 +61,7 @@ def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
         >>> fill_invalid_depth(d, d > 0)
         tensor([[[[1., 2., 3.]]]])
     """
-    check_map(depth, "depth", channels=1)
+    check_map(depth, "depth", channels=1, finite=False)
     _check_valid(depth, valid)
     known = valid.to(depth.dtype)
     filled = torch.where(valid, depth, torch.zeros_like(depth))
@@ -143,7 +146,7 @@ def inpaint_depth(
         >>> bool(((filled - plane).abs() / plane).max() < 1e-5)
         True
     """
-    check_map(depth, "depth", channels=1)
+    check_map(depth, "depth", channels=1, finite=False)
     _check_valid(depth, valid)
     if image is not None:
         check_like(image, "image", depth, "depth")

@@ -137,6 +137,13 @@ def _pair_weights(
     return shifted_exp_weights(dissimilarity, masks, alpha)
 
 
+def _check_options(alpha: float, neighbors: int, dilation: int) -> float:
+    """The option checks shared by :func:`depth_to_normal` and :class:`DepthToNormal`."""
+    check_choice(neighbors, "neighbors", (4, 8))
+    check_positive_int(dilation, "dilation")
+    return check_alpha(alpha)
+
+
 def depth_to_normal(
     depth: Tensor,
     intrinsics: Tensor,
@@ -186,9 +193,7 @@ def depth_to_normal(
         True
     """
     depth = check_depth(depth)
-    check_positive_int(dilation, "dilation")
-    check_choice(neighbors, "neighbors", (4, 8))
-    alpha = check_alpha(alpha)
+    alpha = _check_options(alpha, neighbors, dilation)
     batch, _, height, width = depth.shape
     # Every pixel needs a horizontal and a vertical neighbor inside the image.
     if height < 2 * dilation or width < 2 * dilation:
@@ -285,10 +290,9 @@ class DepthToNormal(nn.Module):
 
     def __init__(self, alpha: float = DEFAULT_ALPHA, neighbors: int = 8, dilation: int = 1) -> None:
         super().__init__()
-        self.alpha = check_alpha(alpha)
-        check_choice(neighbors, "neighbors", (4, 8))
+        self.alpha = _check_options(alpha, neighbors, dilation)
         self.neighbors = neighbors
-        self.dilation = check_positive_int(dilation, "dilation")
+        self.dilation = dilation
 
     def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
         """Normals ``(B, 3, H, W)`` of ``depth``; see :func:`depth_to_normal`."""

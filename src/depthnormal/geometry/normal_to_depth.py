@@ -44,8 +44,8 @@ from depthnormal._checks import (
     check_depth,
     check_intrinsics,
     check_like,
+    check_number,
     check_positive_int,
-    values_checked,
 )
 from depthnormal._dtype import working_dtype
 from depthnormal.geometry._stencil import (
@@ -62,6 +62,19 @@ __all__ = ["NEIGHBOR_OFFSETS", "NormalToDepth", "normal_to_depth"]
 
 #: ``(du, dv)`` offsets of the candidates, in the channel order of the returned weights.
 NEIGHBOR_OFFSETS: dict[int, tuple[tuple[int, int], ...]] = {4: OFFSETS_4, 8: OFFSETS_8}
+
+
+def _check_options(
+    alpha: float, neighbors: int, dilation: int, max_ratio: float, eps: float
+) -> tuple[float, float, float]:
+    """The option checks shared by :func:`normal_to_depth` and :class:`NormalToDepth`."""
+    check_choice(neighbors, "neighbors", (4, 8))
+    check_positive_int(dilation, "dilation")
+    return (
+        check_alpha(alpha),
+        check_number(max_ratio, "max_ratio", low=1.0, strict=True),
+        check_number(eps, "eps", low=0.0),
+    )
 
 
 def normal_to_depth(
@@ -122,19 +135,16 @@ def normal_to_depth(
     """
     depth = check_depth(depth)
     check_like(normals, "normals", depth, "depth", channels=3)
-    check_positive_int(dilation, "dilation")
-    check_choice(neighbors, "neighbors", (4, 8))
-    alpha = check_alpha(alpha)
-    if not (isinstance(max_ratio, (int, float)) and max_ratio > 1.0):
-        raise ValueError(f"max_ratio must be a number > 1, got {max_ratio!r}")
-    if not (isinstance(eps, (int, float)) and eps >= 0.0):
-        raise ValueError(f"eps must be a number >= 0, got {eps!r}")
+    alpha, max_ratio, eps = _check_options(alpha, neighbors, dilation, max_ratio, eps)
     batch, _, height, width = depth.shape
+    if height <= dilation or width <= dilation:
+        raise ValueError(
+            f"dilation must be smaller than the height and width of depth, got dilation={dilation} "
+            f"for {height}x{width}"
+        )
     k = check_intrinsics(intrinsics, batch, depth)
     if image is not None:
         check_like(image, "image", depth, "depth")
-    if values_checked() and not bool(torch.isfinite(normals).all()):
-        raise ValueError("normals must be finite everywhere, got NaN or inf values")
 
     dtype = working_dtype(depth.dtype)
     k = k.to(dtype)
@@ -219,12 +229,9 @@ class NormalToDepth(nn.Module):
         detach_normals: bool = False,
     ) -> None:
         super().__init__()
-        self.alpha = check_alpha(alpha)
-        check_choice(neighbors, "neighbors", (4, 8))
+        self.alpha, self.max_ratio, self.eps = _check_options(alpha, neighbors, dilation, max_ratio, eps)
         self.neighbors = neighbors
-        self.dilation = check_positive_int(dilation, "dilation")
-        self.max_ratio = max_ratio
-        self.eps = eps
+        self.dilation = dilation
         self.detach_normals = detach_normals
 
     def forward(

@@ -74,6 +74,14 @@ def _smallest_eigenvector(cov: Tensor) -> tuple[Tensor, Tensor]:
     return vector, torch.gather(lengths, -1, best).squeeze(-1)
 
 
+def _check_options(kernel_size: int, alpha: float) -> float:
+    """The option checks shared by :func:`plane_fit_normal` and :class:`PlaneFitNormal`."""
+    check_positive_int(kernel_size, "kernel_size")
+    if kernel_size < 3 or kernel_size % 2 == 0:
+        raise ValueError(f"kernel_size must be odd and >= 3, got {kernel_size}")
+    return check_alpha(alpha)
+
+
 def plane_fit_normal(
     depth: Tensor,
     intrinsics: Tensor,
@@ -114,10 +122,7 @@ def plane_fit_normal(
         True
     """
     depth = check_depth(depth, min_size=2)
-    check_positive_int(kernel_size, "kernel_size")
-    if kernel_size < 3 or kernel_size % 2 == 0:
-        raise ValueError(f"kernel_size must be odd and >= 3, got {kernel_size}")
-    alpha = check_alpha(alpha)
+    alpha = _check_options(kernel_size, alpha)
     batch, _, height, width = depth.shape
     k = check_intrinsics(intrinsics, batch, depth)
     if image is not None:
@@ -174,8 +179,8 @@ class PlaneFitNormal(nn.Module):
 
     def __init__(self, kernel_size: int = 3, alpha: float = DEFAULT_ALPHA) -> None:
         super().__init__()
-        self.kernel_size = check_positive_int(kernel_size, "kernel_size")
-        self.alpha = check_alpha(alpha)
+        self.alpha = _check_options(kernel_size, alpha)
+        self.kernel_size = kernel_size
 
     def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
         """Normals ``(B, 3, H, W)``; see :func:`plane_fit_normal`."""

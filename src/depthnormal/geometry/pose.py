@@ -23,7 +23,7 @@ import torch
 from kornia.geometry.conversions import axis_angle_to_rotation_matrix, rotation_matrix_to_axis_angle
 from torch import Tensor
 
-from depthnormal._checks import check_floating, check_tensor, values_checked
+from depthnormal._checks import check_finite, check_floating, check_tensor, values_checked
 
 __all__ = [
     "RotationParametrization",
@@ -60,6 +60,7 @@ def euler_to_rotation_matrix(angles: Tensor) -> Tensor:
     """
     angles = check_tensor(angles, "angles")
     check_floating(angles, "angles")
+    check_finite(angles, "angles")
     if angles.shape[-1:] != (3,):
         raise ValueError(f"angles must have shape (..., 3), got {tuple(angles.shape)}")
     cx, cy, cz = torch.cos(angles).unbind(-1)
@@ -97,6 +98,7 @@ def rotation_matrix_to_euler(rotation: Tensor) -> Tensor:
     """
     rotation = check_tensor(rotation, "rotation")
     check_floating(rotation, "rotation")
+    check_finite(rotation, "rotation")
     if rotation.shape[-2:] != (3, 3):
         raise ValueError(f"rotation must have shape (..., 3, 3), got {tuple(rotation.shape)}")
     # R[0, 2] = sin ry; R[1, 2] = -sx cy, R[2, 2] = cx cy; R[0, 1] = -cy sz, R[0, 0] = cy cz.
@@ -126,6 +128,7 @@ def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrization) -> Tensor
     """
     vec = check_tensor(vec, "vec")
     check_floating(vec, "vec")
+    check_finite(vec, "vec")
     _check_parametrization(rotation)
     if vec.shape[-1:] != (6,):
         raise ValueError(f"vec must have shape (..., 6), got {tuple(vec.shape)}")
@@ -154,6 +157,7 @@ def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrization) -> Ten
     """
     matrix = check_tensor(matrix, "matrix")
     check_floating(matrix, "matrix")
+    check_finite(matrix, "matrix")
     _check_parametrization(rotation)
     if matrix.shape[-2:] != (4, 4):
         raise ValueError(f"matrix must have shape (..., 4, 4), got {tuple(matrix.shape)}")
@@ -181,6 +185,7 @@ def invert_pose(matrix: Tensor) -> Tensor:
     """
     matrix = check_tensor(matrix, "matrix")
     check_floating(matrix, "matrix")
+    check_finite(matrix, "matrix")
     if matrix.shape[-2:] != (4, 4):
         raise ValueError(f"matrix must have shape (..., 4, 4), got {tuple(matrix.shape)}")
     R_t = matrix[..., :3, :3].transpose(-1, -2)
@@ -212,9 +217,8 @@ def check_rigid(matrix: object, name: str = "pose", *, atol: float = 1e-4) -> Te
     check_floating(matrix, name)
     if matrix.dim() < 2 or matrix.shape[-2:] != (4, 4):
         raise ValueError(f"{name} must have shape (B, 4, 4), got {tuple(matrix.shape)}")
+    check_finite(matrix, name)
     if values_checked():
-        if not bool(torch.isfinite(matrix).all()):
-            raise ValueError(f"{name} must be finite, got NaN or inf entries")
         m = matrix.double()
         R = m[..., :3, :3]
         eye = torch.eye(3, dtype=m.dtype, device=m.device)

@@ -22,8 +22,8 @@ from depthnormal._checks import (
     check_choice,
     check_intrinsics,
     check_map,
+    check_number,
     check_same_device,
-    values_checked,
 )
 from depthnormal._dtype import working_dtype
 from depthnormal.geometry.camera import _pinhole, _rays
@@ -35,6 +35,12 @@ PaddingMode = Literal["zeros", "border", "reflection"]
 
 #: Overshoot (pixels) beyond the outermost pixel centers still counted as inside.
 _BORDER_TOLERANCE = 1e-3
+
+
+def _check_options(padding_mode: str, eps: float) -> float:
+    """The option checks shared by :func:`inverse_warp` and :class:`InverseWarp`."""
+    check_choice(padding_mode, "padding_mode", ("zeros", "border", "reflection"))
+    return check_number(eps, "eps", low=0.0)
 
 
 def inverse_warp(
@@ -93,7 +99,7 @@ def inverse_warp(
     check_same_device(source, "source", depth, "depth")
     if source.shape[0] != batch:
         raise ValueError(f"source must have batch size {batch} to match depth, got {tuple(source.shape)}")
-    check_choice(padding_mode, "padding_mode", ("zeros", "border", "reflection"))
+    eps = _check_options(padding_mode, eps)
     pose = check_rigid(pose, "pose")
     check_same_device(pose, "pose", depth, "depth")
     if pose.dim() != 3 or pose.shape[0] != batch:
@@ -104,8 +110,6 @@ def inverse_warp(
         if source_intrinsics is None
         else check_intrinsics(source_intrinsics, batch, depth, "source_intrinsics")
     )
-    if values_checked() and not bool(torch.isfinite(depth).all()):
-        raise ValueError("depth must be finite everywhere, got NaN or inf values")
     h_s, w_s = source.shape[-2:]
     if h_s < 2 or w_s < 2:
         raise ValueError(f"source must be at least 2x2 pixels, got {h_s}x{w_s}")
@@ -152,9 +156,8 @@ class InverseWarp(nn.Module):
 
     def __init__(self, padding_mode: PaddingMode = "zeros", eps: float = 1e-3) -> None:
         super().__init__()
-        check_choice(padding_mode, "padding_mode", ("zeros", "border", "reflection"))
+        self.eps = _check_options(padding_mode, eps)
         self.padding_mode = padding_mode
-        self.eps = eps
 
     def forward(
         self,

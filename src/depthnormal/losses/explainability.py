@@ -15,8 +15,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from depthnormal._checks import check_map, values_checked
-from depthnormal.losses._reduce import Reduction, masked_reduce
+from depthnormal._checks import check_choice, check_map, values_checked
+from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["ExplainabilityLoss", "explainability_loss"]
 
@@ -73,6 +73,7 @@ class ExplainabilityLoss(nn.Module):
 
     def __init__(self, from_logits: bool = False, reduction: Reduction = "mean") -> None:
         super().__init__()
+        check_choice(reduction, "reduction", REDUCTIONS)
         self.from_logits = from_logits
         self.reduction = reduction
 

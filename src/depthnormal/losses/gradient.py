@@ -90,6 +90,7 @@ class GradientMatchingLoss(nn.Module):
 
     def __init__(self, reduction: Reduction = "mean") -> None:
         super().__init__()
+        check_choice(reduction, "reduction", REDUCTIONS)
         self.reduction = reduction
 
     def forward(

@@ -43,7 +43,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from depthnormal._checks import check_alpha, check_map, check_tensor
+from depthnormal._checks import check_alpha, check_map, check_number, check_tensor
 from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.normal_to_depth import normal_to_depth
@@ -129,6 +129,8 @@ class ObjectiveConfig:
             raise ValueError(f"smoothness_order must be 1 or 2, got {self.smoothness_order}")
         if self.neighbors not in (4, 8):
             raise ValueError(f"neighbors must be 4 or 8, got {self.neighbors}")
+        check_number(self.max_ratio, "max_ratio", low=1.0, strict=True)
+        check_number(self.ssim_weight, "ssim_weight", low=0.0, high=1.0)
 
     @property
     def lambda_g(self) -> float:

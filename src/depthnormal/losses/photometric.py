@@ -15,8 +15,8 @@ from __future__ import annotations
 import kornia
 from torch import Tensor, nn
 
-from depthnormal._checks import check_like, check_map, check_mask
-from depthnormal.losses._reduce import Reduction, masked_reduce
+from depthnormal._checks import check_choice, check_like, check_map, check_mask, check_number
+from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["PhotometricLoss", "photometric_error", "photometric_loss"]
 
@@ -39,8 +39,7 @@ def photometric_error(prediction: Tensor, target: Tensor, *, ssim_weight: float 
     """
     check_map(prediction, "prediction")
     check_like(target, "target", prediction, "prediction", channels=prediction.shape[1])
-    if not (0.0 <= ssim_weight <= 1.0):
-        raise ValueError(f"ssim_weight must lie in [0, 1], got {ssim_weight}")
+    ssim_weight = check_number(ssim_weight, "ssim_weight", low=0.0, high=1.0)
     l1 = (prediction - target).abs().mean(dim=1, keepdim=True)
     if ssim_weight == 0.0:
         return l1
@@ -100,7 +99,8 @@ class PhotometricLoss(nn.Module):
 
     def __init__(self, ssim_weight: float = 0.0, reduction: Reduction = "mean") -> None:
         super().__init__()
-        self.ssim_weight = ssim_weight
+        self.ssim_weight = check_number(ssim_weight, "ssim_weight", low=0.0, high=1.0)
+        check_choice(reduction, "reduction", REDUCTIONS)
         self.reduction = reduction
 
     def forward(

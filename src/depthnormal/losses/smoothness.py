@@ -133,6 +133,7 @@ class SmoothnessLoss(nn.Module):
         check_choice(order, "order", (1, 2))
         self.order = order
         self.alpha = check_alpha(alpha)
+        check_choice(reduction, "reduction", REDUCTIONS)
         self.reduction = reduction
 
     def forward(self, values: Tensor, image: Tensor | None = None) -> Tensor:

@@ -28,7 +28,7 @@ from typing import Literal
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_choice, check_like, check_map, check_mask
+from depthnormal._checks import check_choice, check_like, check_map, check_mask, values_checked
 
 __all__ = ["DEPTH_METRICS", "crop_mask", "depth_metrics"]
 
@@ -72,9 +72,10 @@ def depth_metrics(
     """Depth metrics averaged per image (KITTI protocol).
 
     Args:
-        prediction: predicted depth ``(B, 1, H, W)``, positive, at the ground truth's
-            resolution (resize before calling, as the protocol does).
-        ground_truth: ``(B, 1, H, W)``; pixels outside ``(min_depth, max_depth)``
+        prediction: predicted depth ``(B, 1, H, W)``, finite, positive at every evaluated
+            pixel, at the ground truth's resolution (resize before calling, as the
+            protocol does).
+        ground_truth: ``(B, 1, H, W)``, finite; pixels outside ``(min_depth, max_depth)``
             (e.g. 0 for no Velodyne return) are ignored.
         valid: optional bool ``(B, 1, H, W)`` of further pixels to use.
         median_scaling: rescale each prediction by the ratio of medians.
@@ -86,7 +87,8 @@ def depth_metrics(
     Returns:
         Dict with the keys of :data:`DEPTH_METRICS` (0-dim tensors, or ``(B,)``), and
         ``"scale"``: the median-scaling factor of each image (``(B,)``; ones when
-        off). An image without valid pixels raises ``ValueError``.
+        off). An image without valid pixels, non-finite inputs and a non-positive
+        prediction at an evaluated pixel raise ``ValueError``: no pixel is dropped silently.
 
     Example:
         >>> gt = torch.rand(2, 1, 8, 8) * 10 + 1
@@ -105,6 +107,13 @@ def depth_metrics(
         mask = mask & valid.bool()
     if crop is not None:
         mask = mask & crop_mask(h, w, crop, prediction.device)
+    if values_checked():
+        non_positive = int(((prediction <= 0) & mask).sum())
+        if non_positive:
+            raise ValueError(
+                f"prediction must be positive at every evaluated pixel, got {non_positive} "
+                "non-positive values"
+            )
     rows: dict[str, list[Tensor]] = {name: [] for name in (*DEPTH_METRICS, "scale")}
     for i in range(b):
         m = mask[i]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_like, check_map, check_mask
+from depthnormal._checks import check_like, check_map, check_mask, values_checked
 
 __all__ = ["NORMAL_METRICS", "angular_errors", "normal_metrics", "normal_metrics_from_errors"]
 
@@ -26,8 +26,9 @@ def angular_errors(prediction: Tensor, ground_truth: Tensor, valid: Tensor | Non
     Args:
         prediction: ``(B, 3, H, W)`` normals.
         ground_truth: ``(B, 3, H, W)`` normals.
-        valid: optional bool ``(B, 1, H, W)``; pixels with a zero-length normal in
-            either map are left out too.
+        valid: optional bool ``(B, 1, H, W)``; pixels with a zero-length ground-truth
+            normal (no ground truth) are left out too. A zero-length *predicted* normal
+            at such a pixel raises ``ValueError`` rather than being dropped.
 
     Returns:
         ``(N,)`` angles in degrees (float64), for pooling over a data set.
@@ -44,9 +45,13 @@ def angular_errors(prediction: Tensor, ground_truth: Tensor, valid: Tensor | Non
     a, b = prediction.double(), ground_truth.double()
     cross = torch.linalg.cross(a, b, dim=1).norm(dim=1, keepdim=True)
     dot = (a * b).sum(dim=1, keepdim=True)
-    usable = (a.norm(dim=1, keepdim=True) > 0) & (b.norm(dim=1, keepdim=True) > 0)
+    usable = b.norm(dim=1, keepdim=True) > 0
     if valid is not None:
         usable = usable & valid.bool()
+    if values_checked():
+        missing = int(((a.norm(dim=1, keepdim=True) == 0) & usable).sum())
+        if missing:
+            raise ValueError(f"prediction has {missing} zero-length normals where the ground truth has one")
     return torch.rad2deg(torch.atan2(cross, dot))[usable]
 
 
