@@ -118,3 +118,16 @@ def test_nan_guard_names_the_step_and_the_term(tiny, tmp_path, monkeypatch):
     monkeypatch.setattr(trainer_module, "training_step", poisoned)
     with pytest.raises(TrainingDivergedError, match=r"step 0: loss term 'smoothness' is nan"):
         train(tiny(tmp_path), progress=False)
+
+
+def test_a_network_that_outputs_nan_is_reported_by_the_guard_not_by_an_input_check():
+    disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
+    with torch.no_grad():
+        next(disp_net.parameters()).fill_(float("nan"))
+    K = torch.tensor([[30.0, 0.0, 35.5], [0.0, 30.0, 11.5], [0.0, 0.0, 1.0]])
+    images = {"target": torch.rand(1, 3, 24, 72), "sources": torch.rand(1, 2, 3, 24, 72)}
+    batch = {**images, "intrinsics": K[None]}
+    total, terms, _ = training_step(disp_net, pose_net, DepthNormalLoss(), batch)
+    assert not bool(torch.isfinite(total))
+    with pytest.raises(TrainingDivergedError, match=r"step 7: loss term"):
+        trainer_module._check_finite(7, total, terms)

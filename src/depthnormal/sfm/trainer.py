@@ -36,6 +36,7 @@ import torch
 from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
 
+from depthnormal._checks import disable_checks
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
 from depthnormal.sfm.checkpoint import (
@@ -136,6 +137,10 @@ def training_step(
         normalize_depth: divide each depth map by its per-image mean first (see
             :class:`~depthnormal.sfm.TrainConfig`).
 
+    The pose conversion and the objective run with the value checks off
+    (:func:`depthnormal.disable_checks`): non-finite predictions show up in the returned
+    terms, which :func:`train` checks at every step.
+
     Returns:
         ``(total, terms, predictions)``: the total loss, its named terms, and the
         predictions (``depths``, finest first; ``logits``; ``pose_vec``) for previews.
@@ -155,8 +160,11 @@ def training_step(
     if normalize_depth:
         depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
     pose_vec, logits = pose_net(target, sources)
-    poses = pose_vec_to_matrix(pose_vec, "euler")
-    total, terms = objective(target, sources, depths, poses, intrinsics, logits)
+    # The networks' outputs are not validated value by value: a diverging step must reach
+    # the trainer's guard, which names the step and the term, and no check may stall a GPU.
+    with disable_checks():
+        poses = pose_vec_to_matrix(pose_vec, "euler")
+        total, terms = objective(target, sources, depths, poses, intrinsics, logits)
     return total, terms, {"depths": depths, "logits": logits, "pose_vec": pose_vec}
 
 
