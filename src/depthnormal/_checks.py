@@ -178,22 +178,25 @@ def check_intrinsics(
 ) -> Tensor:
     """Check pinhole intrinsics and return them as ``(B or 1, 3, 3)``.
 
-    Accepts ``(3, 3)`` or ``(B', 3, 3)`` with ``B'`` equal to ``batch_size`` or 1.
-    Focal lengths must be positive and finite, the skew zero and the last row
-    ``[0, 0, 1]``.
+    Accepts ``(3, 3)`` or ``(B', 3, 3)`` with ``B'`` equal to ``batch_size`` or 1, and
+    the ``(4, 4)`` / ``(B', 4, 4)`` matrices of Kornia's ``PinholeCamera``, whose top-left
+    ``3 x 3`` block is used. Focal lengths must be positive and finite; the skew
+    ``K[0, 1]``, ``K[1, 0]``, ``K[2, 0]`` and ``K[2, 1]`` zero and ``K[2, 2]`` one, each
+    to ``1e-6`` relative to the focal length (so rounding is not an error).
     """
     intrinsics = check_tensor(intrinsics, name)
     check_floating(intrinsics, name)
     check_same_device(intrinsics, name, reference, reference_name)
+    given = _fmt_shape(intrinsics.shape)
+    if intrinsics.dim() not in (2, 3) or intrinsics.shape[-2:] not in ((3, 3), (4, 4)):
+        raise ValueError(f"{name} must have shape (3, 3), (B, 3, 3), (4, 4) or (B, 4, 4), got {given}")
     if intrinsics.dim() == 2:
         intrinsics = intrinsics.unsqueeze(0)
-    if intrinsics.dim() != 3 or intrinsics.shape[-2:] != (3, 3):
-        raise ValueError(f"{name} must have shape (3, 3) or (B, 3, 3), got {_fmt_shape(intrinsics.shape)}")
     if intrinsics.shape[0] not in (1, batch_size):
         raise ValueError(
-            f"{name} must have batch size 1 or {batch_size} to match {reference_name}, "
-            f"got {_fmt_shape(intrinsics.shape)}"
+            f"{name} must have batch size 1 or {batch_size} to match {reference_name}, got {given}"
         )
+    intrinsics = intrinsics[:, :3, :3]
     if values_checked():
         if not bool(torch.isfinite(intrinsics).all()):
             raise ValueError(f"{name} must be finite, got NaN or inf entries")
@@ -203,11 +206,15 @@ def check_intrinsics(
                 f"{name} is singular or mis-oriented: focal lengths fx, fy must be positive, "
                 f"got fx={fx.tolist()}, fy={fy.tolist()}"
             )
-        if not bool((intrinsics[:, 0, 1] == 0).all()):
-            raise ValueError(f"{name} must have zero skew K[0, 1], got {intrinsics[:, 0, 1].tolist()}")
-        last_row = intrinsics.new_tensor([0.0, 0.0, 1.0])
-        if not bool((intrinsics[:, 2, :] == last_row).all()) or not bool((intrinsics[:, 1, 0] == 0).all()):
-            raise ValueError(f"{name} must be a pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]")
+        k = intrinsics.double()
+        tol = 1e-6 * torch.maximum(k[:, 0, 0], k[:, 1, 1])
+        off = torch.stack([k[:, 0, 1], k[:, 1, 0], k[:, 2, 0], k[:, 2, 1], k[:, 2, 2] - 1], dim=-1)
+        if not bool((off.abs() <= tol[:, None]).all()):
+            worst = int(off.abs().amax(dim=-1).argmax())
+            raise ValueError(
+                f"{name} must be a pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (zero skew), "
+                f"got {intrinsics[worst].tolist()}"
+            )
     return intrinsics
 
 

@@ -178,3 +178,40 @@ def test_camera_helpers_check_their_inputs():
         scale_intrinsics(K, 0.0)
     with pytest.raises(ValueError, match="intrinsics"):
         scale_intrinsics(torch.ones(3, 4), 2.0)
+
+
+def test_intrinsics_within_rounding_of_a_pinhole_matrix_are_accepted_and_errors_show_values():
+    nearly = K.clone()
+    nearly[2, 2] = 1 + 1e-7
+    torch.testing.assert_close(call_d2n(intrinsics=nearly), call_d2n())
+    skewed = K.clone()
+    skewed[0, 1] = 0.5
+    with pytest.raises(ValueError, match=r"intrinsics must be a pinhole matrix.*0\.5"):
+        call_d2n(intrinsics=skewed)
+
+
+def test_kornias_four_by_four_intrinsics_are_read_through_their_three_by_three_block():
+    pinhole = torch.eye(4, dtype=K.dtype)
+    pinhole[:3, :3] = K
+    torch.testing.assert_close(call_d2n(intrinsics=pinhole), call_d2n())
+    torch.testing.assert_close(call_n2d(intrinsics=pinhole[None]), call_n2d())
+
+
+def test_a_wrong_intrinsics_shape_is_reported_as_given():
+    with pytest.raises(ValueError, match=r"got \(2, 3\)$"):
+        call_d2n(intrinsics=K[:2])
+    with pytest.raises(ValueError, match=r"batch size 1 or \d+ to match depth, got \(5, 4, 4\)"):
+        call_d2n(intrinsics=torch.eye(4, dtype=K.dtype).expand(5, 4, 4))
+
+
+def test_a_single_pose_warps_the_whole_batch():
+    from depthnormal import inverse_warp
+
+    source = torch.rand(3, 2, 12, 16, dtype=K.dtype)
+    depth = torch.full((3, 1, 12, 16), 4.0, dtype=K.dtype)
+    shift = torch.eye(4, dtype=K.dtype)
+    shift[0, 3] = 0.1
+    one = inverse_warp(source, depth, shift, K)
+    each = inverse_warp(source, depth, shift.expand(3, 4, 4), K)
+    torch.testing.assert_close(one.warped, each.warped)
+    assert torch.equal(one.valid, each.valid)

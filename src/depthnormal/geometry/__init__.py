@@ -18,7 +18,7 @@ from depthnormal.geometry.pose import (
     pose_vec_to_matrix,
     rotation_matrix_to_euler,
 )
-from depthnormal.geometry.warp import InverseWarp, inverse_warp
+from depthnormal.geometry.warp import InverseWarp, WarpResult, inverse_warp
 
 __all__ = [
     "DEFAULT_ALPHA",
@@ -27,6 +27,7 @@ __all__ = [
     "InverseWarp",
     "NormalToDepth",
     "PlaneFitNormal",
+    "WarpResult",
     "back_project",
     "check_rigid",
     "depth_to_normal",

@@ -35,6 +35,8 @@ it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
 
 from __future__ import annotations
 
+from typing import Literal, overload
+
 import torch
 from torch import Tensor, nn
 
@@ -75,6 +77,40 @@ def _check_options(
         check_number(max_ratio, "max_ratio", low=1.0, strict=True),
         check_number(eps, "eps", low=0.0),
     )
+
+
+@overload
+def normal_to_depth(
+    depth: Tensor,
+    normals: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+    max_ratio: float = 2.0,
+    eps: float = 1e-3,
+    detach_normals: bool = False,
+    return_weights: Literal[False] = False,
+) -> Tensor: ...
+
+
+@overload
+def normal_to_depth(
+    depth: Tensor,
+    normals: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+    max_ratio: float = 2.0,
+    eps: float = 1e-3,
+    detach_normals: bool = False,
+    return_weights: Literal[True],
+) -> tuple[Tensor, Tensor]: ...
 
 
 def normal_to_depth(
@@ -250,7 +286,6 @@ class NormalToDepth(nn.Module):
             eps=self.eps,
             detach_normals=self.detach_normals,
         )
-        assert isinstance(out, Tensor)
         return out
 
     def extra_repr(self) -> str:

@@ -12,7 +12,7 @@ pixel exactly.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -29,12 +29,31 @@ from depthnormal._dtype import working_dtype
 from depthnormal.geometry.camera import _pinhole, _rays
 from depthnormal.geometry.pose import check_rigid
 
-__all__ = ["InverseWarp", "inverse_warp"]
+__all__ = ["InverseWarp", "WarpResult", "inverse_warp"]
 
 PaddingMode = Literal["zeros", "border", "reflection"]
 
 #: Overshoot (pixels) beyond the outermost pixel centers still counted as inside.
 _BORDER_TOLERANCE = 1e-3
+
+
+class WarpResult(NamedTuple):
+    """The result of :func:`inverse_warp`: the warped image and where it is valid.
+
+    Attributes:
+        warped: ``(B, C, H, W)`` the source image seen from the target view, zero where
+            not valid.
+        valid: bool ``(B, 1, H, W)``, see :func:`inverse_warp`.
+
+    Example:
+        >>> result = WarpResult(torch.zeros(1, 3, 2, 2), torch.ones(1, 1, 2, 2, dtype=torch.bool))
+        >>> warped, valid = result
+        >>> result.valid.shape
+        torch.Size([1, 1, 2, 2])
+    """
+
+    warped: Tensor
+    valid: Tensor
 
 
 def _check_options(padding_mode: str, eps: float) -> float:
@@ -52,7 +71,7 @@ def inverse_warp(
     source_intrinsics: Tensor | None = None,
     padding_mode: PaddingMode = "zeros",
     eps: float = 1e-3,
-) -> tuple[Tensor, Tensor]:
+) -> WarpResult:
     r"""Warp ``source`` into the target view using the target depth and the pose.
 
     Conventions:
@@ -65,7 +84,8 @@ def inverse_warp(
         source: source image ``(B, C, H_s, W_s)``.
         depth: target depth ``(B, 1, H, W)``, finite (non-positive values mark
             invalid pixels).
-        pose: ``T_target_to_source`` ``(B, 4, 4)``, rigid.
+        pose: ``T_target_to_source`` ``(B, 4, 4)``, or ``(4, 4)`` / ``(1, 4, 4)`` for the
+            whole batch; rigid.
         intrinsics: target camera ``(3, 3)`` or ``(B, 3, 3)``.
         source_intrinsics: source camera, default ``intrinsics``.
         padding_mode: ``grid_sample`` padding for samples outside the source; only
@@ -73,7 +93,7 @@ def inverse_warp(
         eps: smallest depth in the source camera that counts as in front of it.
 
     Returns:
-        ``(warped, valid)``: ``warped`` ``(B, C, H, W)`` in the dtype of ``source``,
+        A :class:`WarpResult` ``(warped, valid)``: ``warped`` ``(B, C, H, W)`` in the dtype of ``source``,
         zero where invalid; ``valid`` bool ``(B, 1, H, W)``, false exactly where the
         target depth is not positive, the point is not in front of the source camera
         (:math:`z_s \le \epsilon`), or it projects outside the source image
@@ -102,8 +122,14 @@ def inverse_warp(
     eps = _check_options(padding_mode, eps)
     pose = check_rigid(pose, "pose")
     check_same_device(pose, "pose", depth, "depth")
-    if pose.dim() != 3 or pose.shape[0] != batch:
-        raise ValueError(f"pose must have shape ({batch}, 4, 4) to match depth, got {tuple(pose.shape)}")
+    if pose.dim() == 2:
+        pose = pose.unsqueeze(0)
+    if pose.dim() != 3 or pose.shape[0] not in (1, batch):
+        raise ValueError(
+            f"pose must have shape (4, 4) or (B, 4, 4) with B = 1 or {batch} to match depth, "
+            f"got {tuple(pose.shape)}"
+        )
+    pose = pose.expand(batch, 4, 4)
     k_t = check_intrinsics(intrinsics, batch, depth)
     k_s = (
         k_t
@@ -136,7 +162,7 @@ def inverse_warp(
         source.to(dtype), grid, mode="bilinear", padding_mode=padding_mode, align_corners=True
     )
     warped = sampled * valid.to(dtype)
-    return warped.to(source.dtype), valid
+    return WarpResult(warped.to(source.dtype), valid)
 
 
 class InverseWarp(nn.Module):
@@ -166,7 +192,7 @@ class InverseWarp(nn.Module):
         pose: Tensor,
         intrinsics: Tensor,
         source_intrinsics: Tensor | None = None,
-    ) -> tuple[Tensor, Tensor]:
+    ) -> WarpResult:
         """``(warped, valid)``; see :func:`inverse_warp`."""
         return inverse_warp(
             source,
