@@ -105,9 +105,18 @@ def check_floating(x: Tensor, name: str) -> None:
         raise TypeError(f"{name} must have a floating dtype, got {x.dtype}")
 
 
+def _all_finite(x: Tensor) -> bool:
+    # A sum is finite unless an element is NaN or inf (or the sum overflows, which the exact
+    # test then settles): one reduction instead of a mask of the whole tensor. Half types
+    # accumulate in float32 so that their sums do not overflow.
+    with torch.no_grad():
+        total = x.sum(dtype=torch.float64 if x.dtype == torch.float64 else torch.float32)
+        return bool(torch.isfinite(total)) or bool(torch.isfinite(x).all())
+
+
 def check_finite(x: Tensor, name: str) -> None:
     """Raise ``ValueError`` if ``x`` holds NaN or inf (a value check: skipped when checks are off)."""
-    if values_checked() and not bool(torch.isfinite(x).all()):
+    if values_checked() and not _all_finite(x):
         raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
 
 
@@ -164,7 +173,7 @@ def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Ten
         raise ValueError(f"{name} must be at least {min_size}x{min_size} pixels, got {h}x{w}")
     if depth.shape[0] == 0:
         raise ValueError(f"{name} must have a non-empty batch, got {_fmt_shape(depth.shape)}")
-    if values_checked() and not bool((depth > 0).all()):
+    if values_checked() and not bool(depth.detach().amin() > 0):
         raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
     return depth
 
@@ -198,7 +207,7 @@ def check_intrinsics(
         )
     intrinsics = intrinsics[:, :3, :3]
     if values_checked():
-        if not bool(torch.isfinite(intrinsics).all()):
+        if not _all_finite(intrinsics):
             raise ValueError(f"{name} must be finite, got NaN or inf entries")
         fx, fy = intrinsics[:, 0, 0], intrinsics[:, 1, 1]
         if not bool(((fx > 0) & (fy > 0)).all()):
