@@ -131,7 +131,7 @@ def test_options_out_of_range_fail_at_the_call():
         dn.normal_to_depth(a["depth"], a["normals"], K, max_ratio=float("inf"))
     # A dilation that reaches past the map: a named error, not one from inside torch.
     flat = torch.ones(1, 1, 2, 8)
-    with pytest.raises(ValueError, match=r"^dilation must be smaller"):
+    with pytest.raises(ValueError, match=r"^depth must be at least 3x3 pixels for dilation=2"):
         dn.normal_to_depth(flat, maps()["normals"][:1, :, :2, :8], K, dilation=2)
     with pytest.raises(TypeError, match=r"^eps must be a number"):
         dn.inverse_warp(a["image"], a["depth"], torch.eye(4).expand(2, 4, 4), K, eps="small")

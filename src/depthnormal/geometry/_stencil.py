@@ -30,6 +30,15 @@ OFFSETS_4: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP)
 OFFSETS_8: tuple[Offset, ...] = (RIGHT, DOWN, LEFT, UP, DOWN_RIGHT, DOWN_LEFT, UP_LEFT, UP_RIGHT)
 
 
+def check_size_for_dilation(depth: Tensor, dilation: int, minimum: int) -> None:
+    """Raise ``ValueError`` unless ``depth`` is at least ``minimum`` pixels high and wide."""
+    height, width = depth.shape[-2:]
+    if height < minimum or width < minimum:
+        raise ValueError(
+            f"depth must be at least {minimum}x{minimum} pixels for dilation={dilation}, got {height}x{width}"
+        )
+
+
 def shift(x: Tensor, offset: Offset, scale: int = 1) -> Tensor:
     """``x`` read at ``(u + du*scale, v + dv*scale)``, zero where that lies outside.
 

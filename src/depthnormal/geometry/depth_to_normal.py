@@ -80,6 +80,7 @@ from depthnormal.geometry._stencil import (
     UP_LEFT,
     UP_RIGHT,
     Offset,
+    check_size_for_dilation,
     image_differences,
     inside,
     shift,
@@ -196,11 +197,7 @@ def depth_to_normal(
     alpha = _check_options(alpha, neighbors, dilation)
     batch, _, height, width = depth.shape
     # Every pixel needs a horizontal and a vertical neighbor inside the image.
-    if height < 2 * dilation or width < 2 * dilation:
-        raise ValueError(
-            f"depth must be at least {2 * dilation}x{2 * dilation} pixels for dilation="
-            f"{dilation}, got {height}x{width}"
-        )
+    check_size_for_dilation(depth, dilation, 2 * dilation)
     k = check_intrinsics(intrinsics, batch, depth)
     if image is not None:
         check_like(image, "image", depth, "depth")

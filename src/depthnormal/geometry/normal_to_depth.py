@@ -53,6 +53,7 @@ from depthnormal._dtype import working_dtype
 from depthnormal.geometry._stencil import (
     OFFSETS_4,
     OFFSETS_8,
+    check_size_for_dilation,
     image_differences,
     shift,
     shifted_exp_weights,
@@ -173,11 +174,8 @@ def normal_to_depth(
     check_like(normals, "normals", depth, "depth", channels=3)
     alpha, max_ratio, eps = _check_options(alpha, neighbors, dilation, max_ratio, eps)
     batch, _, height, width = depth.shape
-    if height <= dilation or width <= dilation:
-        raise ValueError(
-            f"dilation must be smaller than the height and width of depth, got dilation={dilation} "
-            f"for {height}x{width}"
-        )
+    # Every candidate needs its source pixel inside the image.
+    check_size_for_dilation(depth, dilation, dilation + 1)
     k = check_intrinsics(intrinsics, batch, depth)
     if image is not None:
         check_like(image, "image", depth, "depth")
