@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_map, values_checked
+from depthnormal._dtype import working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["ExplainabilityLoss", "explainability_loss"]
@@ -45,6 +46,8 @@ def explainability_loss(
         0.6931
     """
     check_map(mask, "mask")
+    given = mask.dtype
+    mask = mask.to(working_dtype(given))
     if from_logits:
         nll = F.softplus(-mask)
     else:
@@ -53,9 +56,8 @@ def explainability_loss(
         nll = -torch.log(mask.clamp(eps, 1.0))
     b, s, h, w = nll.shape
     # Fold the source views into the batch so the shared reduction sees (B*S, 1, H, W).
-    return masked_reduce(nll.reshape(b * s, 1, h, w), None, None, reduction).reshape(
-        (b, s, h, w) if reduction == "none" else ()
-    )
+    loss = masked_reduce(nll.reshape(b * s, 1, h, w), None, None, reduction)
+    return loss.reshape((b, s, h, w) if reduction == "none" else ()).to(given)
 
 
 class ExplainabilityLoss(nn.Module):

@@ -13,6 +13,7 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask
+from depthnormal._dtype import working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["GradientMatchingLoss", "gradient_matching_loss"]
@@ -56,7 +57,8 @@ def gradient_matching_loss(
     h, w = prediction.shape[-2:]
     if h < 2 or w < 2:
         raise ValueError(f"prediction must be at least 2x2 pixels, got {h}x{w}")
-    residual = prediction - target
+    dtype = working_dtype(prediction.dtype, target.dtype)
+    residual = prediction.to(dtype) - target.to(dtype)
     total = None
     for dim in (-1, -2):
         n = residual.shape[dim]
@@ -73,7 +75,8 @@ def gradient_matching_loss(
             pad = (0, 1, 0, 0) if dim == -1 else (0, 0, 0, 1)
             term = nn.functional.pad(term, pad)
         total = term if total is None else total + term
-    return total
+    assert total is not None
+    return total.to(prediction.dtype)
 
 
 class GradientMatchingLoss(nn.Module):

@@ -16,6 +16,7 @@ import kornia
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask, check_number
+from depthnormal._dtype import working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["PhotometricLoss", "photometric_error", "photometric_loss"]
@@ -40,6 +41,13 @@ def photometric_error(prediction: Tensor, target: Tensor, *, ssim_weight: float 
     check_map(prediction, "prediction")
     check_like(target, "target", prediction, "prediction", channels=prediction.shape[1])
     ssim_weight = check_number(ssim_weight, "ssim_weight", low=0.0, high=1.0)
+    return _photometric_error(prediction, target, ssim_weight).to(prediction.dtype)
+
+
+def _photometric_error(prediction: Tensor, target: Tensor, ssim_weight: float) -> Tensor:
+    """Unchecked error map in the working dtype (half types widened to float32)."""
+    dtype = working_dtype(prediction.dtype, target.dtype)
+    prediction, target = prediction.to(dtype), target.to(dtype)
     l1 = (prediction - target).abs().mean(dim=1, keepdim=True)
     if ssim_weight == 0.0:
         return l1
@@ -78,10 +86,14 @@ def photometric_loss(
         >>> float(photometric_loss(target, target))
         0.0
     """
-    error = photometric_error(prediction, target, ssim_weight=ssim_weight)
-    weight = check_mask(weight, "weight", error, "prediction")
-    valid = check_mask(valid, "valid", error, "prediction")
-    return masked_reduce(error, weight, valid, reduction)
+    check_map(prediction, "prediction")
+    check_like(target, "target", prediction, "prediction", channels=prediction.shape[1])
+    ssim_weight = check_number(ssim_weight, "ssim_weight", low=0.0, high=1.0)
+    probe = prediction[:, :1]
+    weight = check_mask(weight, "weight", probe, "prediction")
+    valid = check_mask(valid, "valid", probe, "prediction")
+    error = _photometric_error(prediction, target, ssim_weight)
+    return masked_reduce(error, weight, valid, reduction).to(prediction.dtype)
 
 
 class PhotometricLoss(nn.Module):

@@ -29,6 +29,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_alpha, check_choice, check_like, check_map
+from depthnormal._dtype import working_dtype
 from depthnormal._edges import color_difference, edge_weight
 from depthnormal.losses._reduce import REDUCTIONS, Reduction
 
@@ -96,20 +97,22 @@ def smoothness_loss(
         raise ValueError(
             f"values must be at least {order + 1}x{order + 1} pixels for order {order}, got {h}x{w}"
         )
+    given = values.dtype
+    values = values.to(working_dtype(given))
     terms = []
     for dim in (-1, -2):
         penalty = _differences(values, dim, order).abs().mean(dim=1, keepdim=True)
-        weight = _edge_weight(image, dim, order, alpha)
+        weight = _edge_weight(None if image is None else image.to(values.dtype), dim, order, alpha)
         terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
     if reduction == "mean":
-        return terms[0].mean() + terms[1].mean()
+        return (terms[0].mean() + terms[1].mean()).to(given)
     if reduction == "sum":
-        return terms[0].sum() + terms[1].sum()
+        return (terms[0].sum() + terms[1].sum()).to(given)
     # Place each difference at the pixel where it starts (order 1) or its center (order 2).
     lead = 0 if order == 1 else 1
     x_map = F.pad(terms[0], (lead, order - lead, 0, 0))
     y_map = F.pad(terms[1], (0, 0, lead, order - lead))
-    return x_map + y_map
+    return (x_map + y_map).to(given)
 
 
 class SmoothnessLoss(nn.Module):
