@@ -32,3 +32,37 @@ def test_half_inputs_give_the_float32_answer_in_their_own_dtype(case, dtype, siz
     assert half.dtype == dtype
     assert bool(torch.isfinite(half))
     assert float(half) == pytest.approx(float(reference), rel=TOLERANCE[dtype])
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16], ids=["float16", "bfloat16"])
+def test_the_objective_in_half_precision_matches_float32(dtype):
+    import depthnormal as dn
+
+    g = torch.Generator().manual_seed(0)
+    b, h, w = 4, 128, 416
+    K = torch.tensor([[0.58 * w, 0.0, w / 2 - 0.5], [0.0, 1.92 * h, h / 2 - 0.5], [0.0, 0.0, 1.0]])
+    target = torch.rand(b, 3, h, w, generator=g).to(dtype)
+    sources = torch.rand(b, 2, 3, h, w, generator=g).to(dtype)
+    depths = [(1 + 9 * torch.rand(b, 1, h // 2**s, w // 2**s, generator=g)).to(dtype) for s in range(4)]
+    logits = [torch.randn(b, 2, h // 2**s, w // 2**s, generator=g).to(dtype) for s in range(4)]
+    poses = dn.pose_vec_to_matrix(0.01 * torch.randn(b, 2, 6, generator=g), "euler")
+    loss = losses.DepthNormalLoss()
+    total, terms = loss(target, sources, depths, poses.to(dtype), K, logits)
+    reference, reference_terms = loss(
+        target.float(), sources.float(), [d.float() for d in depths], poses, K, [x.float() for x in logits]
+    )
+    assert total.dtype == dtype
+    # Half poses are rigid only to their rounding, which the warp feels: a looser bound.
+    assert float(total) == pytest.approx(float(reference), rel=5 * TOLERANCE[dtype])
+    for name, value in terms.items():
+        assert float(value) == pytest.approx(float(reference_terms[name]), rel=5 * TOLERANCE[dtype]), name
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16], ids=["float16", "bfloat16"])
+def test_a_half_precision_pose_is_rigid_to_its_rounding(dtype):
+    import depthnormal as dn
+
+    pose = dn.pose_vec_to_matrix(torch.tensor([[0.1, 0.0, 0.2, 0.3, -0.2, 0.1]]), "euler")
+    assert dn.check_rigid(pose.to(dtype)).dtype == dtype
+    with pytest.raises(ValueError, match="rigid"):
+        dn.check_rigid(pose.to(dtype) * 1.1)

@@ -197,7 +197,8 @@ def invert_pose(matrix: Tensor) -> Tensor:
 def check_rigid(matrix: object, name: str = "pose", *, atol: float = 1e-4) -> Tensor:
     r"""Raise ``ValueError`` unless ``matrix`` holds rigid transforms ``(..., 4, 4)``.
 
-    Rigid means :math:`R^T R = I` and :math:`\det R = 1` to ``atol``, a finite
+    Rigid means :math:`R^T R = I` and :math:`\det R = 1` to ``atol`` (at least four
+    rounding steps of the matrix's dtype, so float16 and bfloat16 poses pass), a finite
     translation and the last row ``[0, 0, 0, 1]``. The value checks run in eager
     mode only (see the *Conventions* page).
 
@@ -225,7 +226,9 @@ def check_rigid(matrix: object, name: str = "pose", *, atol: float = 1e-4) -> Te
         orth = (R.transpose(-1, -2) @ R - eye).abs().amax().item() if R.numel() else 0.0
         det = (torch.linalg.det(R) - 1).abs().amax().item() if R.numel() else 0.0
         bottom = m[..., 3, :] - torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=m.dtype, device=m.device)
-        if orth > atol or det > atol or bool((bottom.abs() > atol).any()):
+        # A half-precision matrix is rigid only to its own rounding.
+        tol = max(atol, 4 * torch.finfo(matrix.dtype).eps)
+        if orth > tol or det > tol or bool((bottom.abs() > tol).any()):
             raise ValueError(
                 f"{name} must be rigid transforms [[R, t], [0, 0, 0, 1]] with R orthonormal and "
                 f"det R = 1 (max |R^T R - I| = {orth:.3g}, max |det R - 1| = {det:.3g})"
