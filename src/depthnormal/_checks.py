@@ -84,10 +84,6 @@ def disable_checks() -> Iterator[None]:
         _value_checks = previous
 
 
-# The name the ops use: whether to read values now.
-values_checked = checks_enabled
-
-
 def _fmt_shape(shape: Sequence[int]) -> str:
     return "(" + ", ".join(str(s) for s in shape) + ")"
 
@@ -116,7 +112,7 @@ def _all_finite(x: Tensor) -> bool:
 
 def check_finite(x: Tensor, name: str) -> None:
     """Raise ``ValueError`` if ``x`` holds NaN or inf (a value check: skipped when checks are off)."""
-    if values_checked() and not _all_finite(x):
+    if checks_enabled() and not _all_finite(x):
         raise ValueError(f"{name} must be finite everywhere, got NaN or inf values")
 
 
@@ -173,7 +169,7 @@ def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Ten
         raise ValueError(f"{name} must be at least {min_size}x{min_size} pixels, got {h}x{w}")
     if depth.shape[0] == 0:
         raise ValueError(f"{name} must have a non-empty batch, got {_fmt_shape(depth.shape)}")
-    if values_checked() and not bool(depth.detach().amin() > 0):
+    if checks_enabled() and not bool(depth.detach().amin() > 0):
         raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
     return depth
 
@@ -206,7 +202,7 @@ def check_intrinsics(
             f"{name} must have batch size 1 or {batch_size} to match {reference_name}, got {given}"
         )
     intrinsics = intrinsics[:, :3, :3]
-    if values_checked():
+    if checks_enabled():
         if not _all_finite(intrinsics):
             raise ValueError(f"{name} must be finite, got NaN or inf entries")
         fx, fy = intrinsics[:, 0, 0], intrinsics[:, 1, 1]
@@ -229,12 +225,7 @@ def check_intrinsics(
 
 def check_alpha(alpha: float, name: str = "alpha") -> float:
     """Check an edge-weight sharpness: a finite number >= 0."""
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)):
-        raise TypeError(f"{name} must be a number, got {type(alpha).__name__}")
-    alpha = float(alpha)
-    if not (alpha >= 0.0 and alpha < float("inf")):
-        raise ValueError(f"{name} must be finite and >= 0, got {alpha}")
-    return alpha
+    return check_number(alpha, name, low=0.0)
 
 
 def check_positive_int(value: int, name: str) -> int:

@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int, values_checked
+from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int, checks_enabled
 from depthnormal._dtype import working_dtype
 from depthnormal._edges import color_difference, edge_weight
 
@@ -38,7 +38,7 @@ def _check_valid(depth: Tensor, valid: Tensor) -> None:
     if not bool(valid.flatten(1).any(dim=1).all()):
         raise ValueError("valid must mark at least one pixel of every image")
     # Values under holes are ignored (they may be NaN or inf); measured ones must be finite.
-    if values_checked() and not bool(torch.isfinite(depth[valid.bool()]).all()):
+    if checks_enabled() and not bool(torch.isfinite(depth[valid.bool()]).all()):
         raise ValueError("depth must be finite where valid is true, got NaN or inf values")
 
 

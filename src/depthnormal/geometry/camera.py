@@ -21,7 +21,7 @@ from depthnormal._checks import (
     check_floating,
     check_intrinsics,
     check_tensor,
-    values_checked,
+    checks_enabled,
 )
 from depthnormal._dtype import working_dtype
 
@@ -213,7 +213,7 @@ def scale_intrinsics(intrinsics: Tensor, factor: float | tuple[float, float]) ->
     for name, s in (("factor_y", s_y), ("factor_x", s_x)):
         if not (isinstance(s, (int, float)) and s > 0 and s < float("inf")):
             raise ValueError(f"factor must be positive and finite, got {name}={s!r}")
-    if values_checked() and not bool(torch.isfinite(intrinsics).all()):
+    if checks_enabled() and not bool(torch.isfinite(intrinsics).all()):
         raise ValueError("intrinsics must be finite, got NaN or inf entries")
     out = intrinsics.clone()
     out[..., 0, 0] = intrinsics[..., 0, 0] / s_x

@@ -23,7 +23,7 @@ import torch
 from kornia.geometry.conversions import axis_angle_to_rotation_matrix, rotation_matrix_to_axis_angle
 from torch import Tensor
 
-from depthnormal._checks import check_finite, check_floating, check_tensor, values_checked
+from depthnormal._checks import check_finite, check_floating, check_tensor, checks_enabled
 
 __all__ = [
     "RotationParametrization",
@@ -219,7 +219,7 @@ def check_rigid(matrix: object, name: str = "pose", *, atol: float = 1e-4) -> Te
     if matrix.dim() < 2 or matrix.shape[-2:] != (4, 4):
         raise ValueError(f"{name} must have shape (B, 4, 4), got {tuple(matrix.shape)}")
     check_finite(matrix, name)
-    if values_checked():
+    if checks_enabled():
         m = matrix.double()
         R = m[..., :3, :3]
         eye = torch.eye(3, dtype=m.dtype, device=m.device)

@@ -15,7 +15,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from depthnormal._checks import check_choice, check_map, values_checked
+from depthnormal._checks import check_choice, check_map, checks_enabled
 from depthnormal._dtype import working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
@@ -51,7 +51,7 @@ def explainability_loss(
     if from_logits:
         nll = F.softplus(-mask)
     else:
-        if values_checked() and not bool(((mask >= 0) & (mask <= 1)).all()):
+        if checks_enabled() and not bool(((mask >= 0) & (mask <= 1)).all()):
             raise ValueError("mask must hold probabilities in [0, 1]; pass logits with from_logits=True")
         nll = -torch.log(mask.clamp(eps, 1.0))
     b, s, h, w = nll.shape

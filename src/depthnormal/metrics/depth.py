@@ -28,7 +28,7 @@ from typing import Literal
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_choice, check_like, check_map, check_mask, values_checked
+from depthnormal._checks import check_choice, check_like, check_map, check_mask, checks_enabled
 
 __all__ = ["DEPTH_METRICS", "crop_mask", "depth_metrics"]
 
@@ -107,7 +107,7 @@ def depth_metrics(
         mask = mask & valid.bool()
     if crop is not None:
         mask = mask & crop_mask(h, w, crop, prediction.device)
-    if values_checked():
+    if checks_enabled():
         non_positive = int(((prediction <= 0) & mask).sum())
         if non_positive:
             raise ValueError(

@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from depthnormal._checks import check_like, check_map, check_mask, values_checked
+from depthnormal._checks import check_like, check_map, check_mask, checks_enabled
 
 __all__ = ["NORMAL_METRICS", "angular_errors", "normal_metrics", "normal_metrics_from_errors"]
 
@@ -48,7 +48,7 @@ def angular_errors(prediction: Tensor, ground_truth: Tensor, valid: Tensor | Non
     usable = b.norm(dim=1, keepdim=True) > 0
     if valid is not None:
         usable = usable & valid.bool()
-    if values_checked():
+    if checks_enabled():
         missing = int(((a.norm(dim=1, keepdim=True) == 0) & usable).sum())
         if missing:
             raise ValueError(f"prediction has {missing} zero-length normals where the ground truth has one")
