@@ -58,9 +58,9 @@ def test_median_scaling_makes_metrics_scale_invariant():
     assert depth_metrics(pred * 7.0, gt, median_scaling=False)["abs_rel"] != pytest.approx(
         base["abs_rel"].item()
     )
-    # The reported scale is the ratio of medians.
-    ratio = gt[0].median() / (pred[0] * 7).median()
-    assert depth_metrics(pred * 7, gt)["scale"][0].item() == pytest.approx(ratio.item())
+    # The reported scale is the ratio of medians (64 pixels: means of the middle two, as NumPy).
+    ratio = np.median(gt[0].numpy()) / np.median((pred[0] * 7).numpy())
+    assert depth_metrics(pred * 7, gt)["scale"][0].item() == pytest.approx(ratio)
 
 
 def test_perfect_prediction_gives_zeros_and_ones():

@@ -13,12 +13,18 @@ The metrics are computed per image and averaged over images, as the KITTI
 evaluation code of SfMLearner and monodepth does. With ``median_scaling`` each
 prediction is first multiplied by :math:`\mathrm{median}(g) / \mathrm{median}(p)`
 over its valid pixels (monocular depth is known up to scale); predictions are then
-clamped to ``[min_depth, max_depth]`` (the 80 m cap).
+clamped to ``[min_depth, max_depth]`` (the 80 m cap). The median of an even number of
+pixels is the mean of the two middle values, as ``np.median`` in those evaluations
+(``torch.median`` would take the lower one and change the scale).
 
 Crops (fractions of the image height and width, rows then columns):
 
 * ``"garg"`` (Garg et al., 2016): rows 0.40810811-0.99189189, columns 0.03594771-0.96405229.
 * ``"eigen"`` (Eigen et al., 2014): rows 0.3324324-0.91351351, columns 0.0359477-0.96405229.
+
+Published Eigen-*split* tables (SfMLearner, monodepth2, the paper's Table 1) use the
+Garg crop; monodepth2 calls that evaluation its ``"eigen"`` split, but its crop is
+``"garg"`` here. ``"eigen"`` is Eigen et al.'s own, larger crop.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ import torch
 from torch import Tensor
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask, checks_enabled
+from depthnormal.metrics._median import even_median
 
 __all__ = ["DEPTH_METRICS", "crop_mask", "depth_metrics"]
 
@@ -121,7 +128,7 @@ def depth_metrics(
         p = prediction[i][m].double()
         if g.numel() == 0:
             raise ValueError(f"ground_truth of image {i} has no valid pixel")
-        scale = g.median() / p.median() if median_scaling else g.new_ones(())
+        scale = even_median(g) / even_median(p) if median_scaling else g.new_ones(())
         p = (p * scale).clamp(min_depth, max_depth)
         ratio = torch.maximum(g / p, p / g)
         rows["abs_rel"].append(((g - p).abs() / g).mean())

@@ -13,6 +13,7 @@ import torch
 from torch import Tensor
 
 from depthnormal._checks import check_like, check_map, check_mask, checks_enabled
+from depthnormal.metrics._median import even_median
 
 __all__ = ["NORMAL_METRICS", "angular_errors", "normal_metrics", "normal_metrics_from_errors"]
 
@@ -66,13 +67,9 @@ def normal_metrics_from_errors(errors: Tensor) -> dict[str, Tensor]:
     if errors.dim() != 1 or errors.numel() == 0:
         raise ValueError(f"errors must be a non-empty 1-D tensor, got shape {tuple(errors.shape)}")
     e = errors.double()
-    # The median of an even count is the mean of the two middle values (as NumPy).
-    ordered = e.sort().values
-    n = ordered.numel()
-    median = ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2
     return {
         "mean": e.mean(),
-        "median": median,
+        "median": even_median(e),
         "within_11.25": (e < 11.25).double().mean(),
         "within_22.5": (e < 22.5).double().mean(),
         "within_30": (e < 30.0).double().mean(),
