@@ -139,6 +139,68 @@ def test_order_two_matches_numpy_with_max_edge_weight():
     assert smoothness_loss(x, img, order=2, alpha=3.0).item() == pytest.approx(total, rel=1e-12)
 
 
+def sfmlearner_second_order(disp):
+    """SfMLearner's second-order smoothness of one scale, written out in NumPy on (B, C, H, W)."""
+
+    def gradient(pred):
+        d_y = pred[:, :, 1:, :] - pred[:, :, :-1, :]
+        d_x = pred[:, :, :, 1:] - pred[:, :, :, :-1]
+        return d_x, d_y
+
+    dx, dy = gradient(disp)
+    dx2, dxdy = gradient(dx)
+    dydx, dy2 = gradient(dy)
+    return np.abs(dx2).mean() + np.abs(dxdy).mean() + np.abs(dydx).mean() + np.abs(dy2).mean()
+
+
+def test_mixed_terms_are_zhou_et_al_second_order_smoothness():
+    x = rand(2, 1, 7, 9, seed=40)
+    expected = sfmlearner_second_order(x.numpy())
+    assert smoothness_loss(x, order=2, mixed=True).item() == pytest.approx(expected, rel=1e-12)
+    assert smoothness_loss(x, rand(2, 3, 7, 9, seed=41), order=2, alpha=0.0, mixed=True).item() == (
+        pytest.approx(expected, rel=1e-12)
+    )
+    # Without them a saddle u * v costs nothing; with them it costs 2 |d_x d_y| = 2.
+    v, u = torch.meshgrid(torch.arange(6.0).double(), torch.arange(8.0).double(), indexing="ij")
+    saddle = (u * v)[None, None]
+    assert smoothness_loss(saddle, order=2).item() == 0.0
+    assert smoothness_loss(saddle, order=2, mixed=True).item() == pytest.approx(2.0)
+    # Affine maps (plane disparity) still cost nothing.
+    affine = (0.3 * u - 0.2 * v + 1.0)[None, None]
+    assert smoothness_loss(affine, order=2, mixed=True).item() == pytest.approx(0.0, abs=1e-12)
+
+
+def test_mixed_terms_edge_weight_is_the_largest_step_around_the_block():
+    x = rand(1, 1, 5, 6, seed=42)
+    img = rand(1, 3, 5, 6, seed=43)
+    xn, im = x.numpy()[0, 0], img.numpy()[0]
+    step_x = np.abs(np.diff(im, axis=2)).mean(axis=0)  # (H, W - 1)
+    step_y = np.abs(np.diff(im, axis=1)).mean(axis=0)  # (H - 1, W)
+    block = np.maximum.reduce([step_x[:-1], step_x[1:], step_y[:, :-1], step_y[:, 1:]])
+    mixed = np.abs(np.diff(np.diff(xn, axis=1), axis=0))
+    expected = 2 * (mixed * np.exp(-3.0 * block)).mean()
+    plain = smoothness_loss(x, img, order=2, alpha=3.0)
+    both = smoothness_loss(x, img, order=2, alpha=3.0, mixed=True)
+    assert both.item() - plain.item() == pytest.approx(expected, rel=1e-10)
+    none = smoothness_loss(x, img, order=2, alpha=3.0, mixed=True, reduction="none")
+    total = smoothness_loss(x, img, order=2, alpha=3.0, mixed=True, reduction="sum")
+    assert none.sum().item() == pytest.approx(total.item(), rel=1e-12)
+    blocks = none - smoothness_loss(x, img, order=2, alpha=3.0, reduction="none")
+    assert blocks[..., -1, :].abs().max().item() < 1e-15  # placed at each block's top-left pixel
+    assert blocks[..., :, -1].abs().max().item() < 1e-15
+    assert blocks[..., :-1, :-1].min().item() > 0
+    module = SmoothnessLoss(order=2, alpha=3.0, mixed=True)
+    assert module(x, img).item() == pytest.approx(both.item())
+    assert gradcheck(lambda v: smoothness_loss(v, img, order=2, alpha=3.0, mixed=True), (x.requires_grad_(),))
+
+
+def test_mixed_terms_need_order_two():
+    with pytest.raises(ValueError, match="mixed terms need order 2"):
+        smoothness_loss(torch.rand(1, 1, 4, 4), order=1, mixed=True)
+    with pytest.raises(ValueError, match="mixed terms need order 2"):
+        SmoothnessLoss(order=1, mixed=True)
+
+
 @pytest.mark.parametrize("order", [1, 2])
 def test_edge_weights_lower_the_penalty_across_image_edges(order):
     values = torch.zeros(1, 1, 8, 10, dtype=torch.float64)

@@ -209,3 +209,20 @@ def test_mask_invalid_averages_over_the_warp_valid_pixels_only():
         )
         assert abs(float(terms["photometric"]) - expected[mask]) < 1e-12, mask
     assert expected[False] > 2 * expected[True]
+
+
+def test_baseline_smoothness_is_zhou_et_al_second_order_with_mixed_terms():
+    from losses.test_losses import sfmlearner_second_order
+
+    target, sources, depth, poses = scene()
+    g = torch.Generator().manual_seed(2)
+    depths = pyramid(depth * (1 + 0.1 * torch.rand(depth.shape, generator=g, dtype=torch.float64)), levels=3)
+    config = ObjectiveConfig(depth_normal=False, smoothness_alpha=0.0)
+    _, terms = DepthNormalLoss(config)(target, sources, depths, poses, K)
+    # SfMLearner: the weight halves at each coarser scale, on disparity.
+    expected = sum(0.5 / 2**lv * sfmlearner_second_order((1 / d).numpy()) for lv, d in enumerate(depths))
+    assert float(terms["smoothness"]) == pytest.approx(expected, rel=1e-12)
+    _, plain = DepthNormalLoss(dataclasses.replace(config, smoothness_mixed=False))(
+        target, sources, depths, poses, K
+    )
+    assert float(plain["smoothness"]) < 0.9 * expected

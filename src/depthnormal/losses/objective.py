@@ -74,6 +74,9 @@ class ObjectiveConfig:
         normal_weight: :math:`\lambda_n` (paper: 1).
         gradient_weight: :math:`\lambda_g`; None means :math:`\lambda_s` (paper).
         smoothness_order: order of the depth smoothness (paper: 2).
+        smoothness_mixed: at order 2, include the mixed second differences, as the
+            second-order smoothness of Zhou et al.'s code does (the Eq. 7 baseline; the
+            paper's Eq. 3 leaves them out); ignored at order 1.
         smooth_disparity: smooth :math:`1 / D` rather than :math:`D`.
         normalize_smoothness: divide the smoothed map by its per-image mean first, so
             that the smoothness term cannot be lowered by shrinking the whole map (the
@@ -109,6 +112,7 @@ class ObjectiveConfig:
     normal_weight: float = 1.0
     gradient_weight: float | None = None
     smoothness_order: int = 2
+    smoothness_mixed: bool = True
     smooth_disparity: bool = True
     normalize_smoothness: bool = False
     scale_decay: bool = True
@@ -291,7 +295,11 @@ class DepthNormalLoss(nn.Module):
             if cfg.normalize_smoothness:
                 smoothed = smoothed / smoothed.mean(dim=(1, 2, 3), keepdim=True)
             terms["smoothness"] = terms["smoothness"] + (cfg.smoothness_weight / decay) * smoothness_loss(
-                smoothed, image, order=cfg.smoothness_order, alpha=cfg.smoothness_alpha
+                smoothed,
+                image,
+                order=cfg.smoothness_order,
+                alpha=cfg.smoothness_alpha,
+                mixed=cfg.smoothness_mixed and cfg.smoothness_order == 2,
             )
             if normals is not None and cfg.normal_smoothness and cfg.normal_weight > 0:
                 normal_term = smoothness_loss(normals, image, order=1, alpha=cfg.smoothness_alpha)

@@ -10,13 +10,20 @@ r"""Edge-aware smoothness of order 1 or 2 on any map (paper Eq. 3).
 * Order 2: central second differences :math:`V(u - 1) - 2V(u) + V(u + 1)`, weighted
   by the larger of the two image differences it spans (an edge on either side
   releases the constraint).
+* Order 2 with ``mixed=True``: also the mixed second difference of each 2x2 block,
+  :math:`\nabla_x \nabla_y V = V(u{+}1, v{+}1) - V(u{+}1, v) - V(u, v{+}1) + V(u, v)`,
+  counted twice (as :math:`\partial_x \partial_y` and :math:`\partial_y \partial_x`),
+  weighted by the largest of the four image differences along the block's sides.
+  This is the second-order smoothness of SfMLearner's code (Zhou et al., 2017),
+  which the paper's Eq. 3 writes without the mixed terms; without them a saddle
+  such as :math:`V = uv` costs nothing.
 
 :math:`|\cdot|` is averaged over the map's channels (so normals, 3 channels, and
 depth, 1 channel, are on the same scale) and :math:`|\nabla I|` over the image's
 channels, as the layers' edge weights are. ``alpha = 0`` or no image gives the
-plain smoothness of Zhou et al. (2017). The ``"mean"`` reduction is the sum over
-directions of the mean over each direction's differences, as in SfMLearner and
-monodepth.
+plain smoothness (with ``mixed=True`` at order 2, exactly SfMLearner's). The
+``"mean"`` reduction is the sum over terms of the mean over each term's differences,
+as in SfMLearner and monodepth.
 
 Order 2 vanishes exactly on maps affine in the pixel coordinates -- e.g. the
 *disparity* (inverse depth) of any 3-D plane; order 1 on constant maps.
@@ -57,12 +64,30 @@ def _edge_weight(image: Tensor | None, dim: int, order: int, alpha: float) -> Te
     return edge_weight(step, alpha)
 
 
+def _mixed_differences(x: Tensor) -> Tensor:
+    forward_x = x[..., 1:] - x[..., :-1]
+    return forward_x[..., 1:, :] - forward_x[..., :-1, :]
+
+
+def _mixed_edge_weight(image: Tensor | None, alpha: float) -> Tensor | None:
+    if image is None or alpha == 0.0:
+        return None
+    step_x = color_difference(image[..., 1:], image[..., :-1])
+    step_y = color_difference(image[..., 1:, :], image[..., :-1, :])
+    step = torch.maximum(
+        torch.maximum(step_x[..., 1:, :], step_x[..., :-1, :]),
+        torch.maximum(step_y[..., 1:], step_y[..., :-1]),
+    )
+    return edge_weight(step, alpha)
+
+
 def smoothness_loss(
     values: Tensor,
     image: Tensor | None = None,
     *,
     order: int = 1,
     alpha: float = DEFAULT_SMOOTHNESS_ALPHA,
+    mixed: bool = False,
     reduction: Reduction = "mean",
 ) -> Tensor:
     r"""Edge-aware smoothness :math:`\mathcal{L}_s(V, k)` of a map.
@@ -72,10 +97,13 @@ def smoothness_loss(
         image: optional guide ``(B, C', H, W)`` in ``[0, 1]``; a constant (no gradient).
         order: 1 (first differences) or 2 (second differences).
         alpha: image-edge sharpness; 0 turns edge-awareness off.
-        reduction: ``"mean"`` (sum over x and y of the mean over that direction's
+        mixed: at order 2, add the mixed terms of Zhou et al. (twice the mixed second
+            difference); an error at order 1.
+        reduction: ``"mean"`` (sum over the terms of the mean over each term's
             differences), ``"sum"``, or ``"none"``: a ``(B, 1, H, W)`` map holding, at
             each pixel, the penalties of the differences that start (order 1) or are
-            centered (order 2) there.
+            centered (order 2) there, and of the mixed differences of the 2x2 block
+            whose top-left pixel it is.
 
     Returns:
         The loss; ``"none"`` gives the per-pixel map.
@@ -85,9 +113,15 @@ def smoothness_loss(
         >>> ramp = torch.arange(8.0).view(1, 1, 1, 8).expand(1, 1, 6, 8)
         >>> float(smoothness_loss(ramp, order=2)), float(smoothness_loss(ramp, order=1))
         (0.0, 1.0)
+        >>> v, u = torch.meshgrid(torch.arange(6.0), torch.arange(8.0), indexing="ij")
+        >>> saddle = (u * v).view(1, 1, 6, 8)
+        >>> float(smoothness_loss(saddle, order=2)), float(smoothness_loss(saddle, order=2, mixed=True))
+        (0.0, 2.0)
     """
     check_map(values, "values")
     check_choice(order, "order", (1, 2))
+    if mixed and order != 2:
+        raise ValueError(f"mixed terms need order 2, got order {order}")
     check_choice(reduction, "reduction", REDUCTIONS)
     alpha = check_alpha(alpha)
     if image is not None:
@@ -104,15 +138,24 @@ def smoothness_loss(
         penalty = _differences(values, dim, order).abs().mean(dim=1, keepdim=True)
         weight = _edge_weight(None if image is None else image.to(values.dtype), dim, order, alpha)
         terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
-    if reduction == "mean":
-        return (terms[0].mean() + terms[1].mean()).to(given)
-    if reduction == "sum":
-        return (terms[0].sum() + terms[1].sum()).to(given)
+    if mixed:
+        # d/dx d/dy and d/dy d/dx of forward differences are the same numbers; SfMLearner
+        # averages both, so the block's difference counts twice.
+        penalty = 2 * _mixed_differences(values).abs().mean(dim=1, keepdim=True)
+        weight = _mixed_edge_weight(None if image is None else image.to(values.dtype), alpha)
+        terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
+    if reduction != "none":
+        reduce = Tensor.mean if reduction == "mean" else Tensor.sum
+        total = reduce(terms[0])
+        for term in terms[1:]:
+            total = total + reduce(term)
+        return total.to(given)
     # Place each difference at the pixel where it starts (order 1) or its center (order 2).
     lead = 0 if order == 1 else 1
-    x_map = F.pad(terms[0], (lead, order - lead, 0, 0))
-    y_map = F.pad(terms[1], (0, 0, lead, order - lead))
-    return (x_map + y_map).to(given)
+    out = F.pad(terms[0], (lead, order - lead, 0, 0)) + F.pad(terms[1], (0, 0, lead, order - lead))
+    if mixed:
+        out = out + F.pad(terms[2], (0, 1, 0, 1))
+    return out.to(given)
 
 
 class SmoothnessLoss(nn.Module):
@@ -121,6 +164,7 @@ class SmoothnessLoss(nn.Module):
     Args:
         order: 1 or 2.
         alpha: image-edge sharpness.
+        mixed: at order 2, add Zhou et al.'s mixed terms.
         reduction: ``"mean"``, ``"sum"`` or ``"none"``.
 
     Example:
@@ -130,15 +174,24 @@ class SmoothnessLoss(nn.Module):
     """
 
     def __init__(
-        self, order: int = 1, alpha: float = DEFAULT_SMOOTHNESS_ALPHA, reduction: Reduction = "mean"
+        self,
+        order: int = 1,
+        alpha: float = DEFAULT_SMOOTHNESS_ALPHA,
+        mixed: bool = False,
+        reduction: Reduction = "mean",
     ):
         super().__init__()
         check_choice(order, "order", (1, 2))
+        if mixed and order != 2:
+            raise ValueError(f"mixed terms need order 2, got order {order}")
         self.order = order
+        self.mixed = mixed
         self.alpha = check_alpha(alpha)
         check_choice(reduction, "reduction", REDUCTIONS)
         self.reduction = reduction
 
     def forward(self, values: Tensor, image: Tensor | None = None) -> Tensor:
         """See :func:`smoothness_loss`."""
-        return smoothness_loss(values, image, order=self.order, alpha=self.alpha, reduction=self.reduction)
+        return smoothness_loss(
+            values, image, order=self.order, alpha=self.alpha, mixed=self.mixed, reduction=self.reduction
+        )
