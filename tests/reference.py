@@ -34,17 +34,29 @@ def _weight(image, v, u, vj, uj, alpha):
     return float(np.exp(-alpha * np.abs(image[:, vj, uj] - image[:, v, u]).mean()))
 
 
-def depth_to_normal(depth, K, image=None, alpha=0.0, neighbors=8, dilation=1):
-    """depth (H, W), K (3, 3), image (C, H, W) -> normals (3, H, W)."""
+def _everywhere(depth, valid):
+    return np.ones(depth.shape, bool) if valid is None else valid
+
+
+def depth_to_normal(depth, K, image=None, alpha=0.0, neighbors=8, dilation=1, valid=None):
+    """depth (H, W), K (3, 3), image (C, H, W), valid (H, W) -> normals (3, H, W), defined (H, W).
+
+    A hole (``valid`` false) is treated like the outside of the image; undefined normals are 0.
+    """
     h, w = depth.shape
+    valid = _everywhere(depth, valid)
     pts = _points(depth, K)
     out = np.zeros((3, h, w))
+    defined = np.zeros((h, w), bool)
 
     def inside(v, u, o):
-        return 0 <= u + o[0] * dilation < w and 0 <= v + o[1] * dilation < h
+        uj, vj = u + o[0] * dilation, v + o[1] * dilation
+        return 0 <= uj < w and 0 <= vj < h and bool(valid[vj, uj])
 
     for v in range(h):
         for u in range(w):
+            if not valid[v, u]:
+                continue
             if neighbors == 8:
                 complete = [p for p in PAPER if inside(v, u, p[0]) and inside(v, u, p[1])]
                 pairs = list(complete)
@@ -59,27 +71,35 @@ def depth_to_normal(depth, K, image=None, alpha=0.0, neighbors=8, dilation=1):
                     vj, uj = v + o[1] * dilation, u + o[0] * dilation
                     vecs.append(_weight(image, v, u, vj, uj, alpha) * (pts[vj, uj] - pts[v, u]))
                 n += np.cross(vecs[0], vecs[1])
-            out[:, v, u] = n / np.linalg.norm(n)
-    return out
+            if pairs:
+                out[:, v, u] = n / np.linalg.norm(n)
+                defined[v, u] = True
+    return out, defined
 
 
 def normal_to_depth(
-    depth, normals, K, image=None, alpha=0.0, neighbors=8, dilation=1, max_ratio=2.0, eps=1e-3
+    depth, normals, K, image=None, alpha=0.0, neighbors=8, dilation=1, max_ratio=2.0, eps=1e-3, valid=None
 ):
-    """depth (H, W), normals (3, H, W) -> refined depth (H, W), weights (K, H, W)."""
+    """depth (H, W), normals (3, H, W) -> refined depth (H, W), weights (K, H, W).
+
+    Holes (``valid`` false) give no candidates and receive none; they are 0 in the output.
+    """
     h, w = depth.shape
+    valid = _everywhere(depth, valid)
     Kinv = np.linalg.inv(K)
     offsets = OFFSETS_8 if neighbors == 8 else OFFSETS_4
-    out = depth.copy()
+    out = np.where(valid, depth, 0.0)
     weights = np.zeros((len(offsets), h, w))
     for v in range(h):
         for u in range(w):
+            if not valid[v, u]:
+                continue
             ray_j = Kinv @ np.array([u, v, 1.0])
             num = den = 0.0
             cand_w = []
             for o in offsets:
                 ui, vi = u + o[0] * dilation, v + o[1] * dilation
-                if not (0 <= ui < w and 0 <= vi < h):
+                if not (0 <= ui < w and 0 <= vi < h) or not valid[vi, ui]:
                     cand_w.append(0.0)
                     continue
                 n_i = normals[:, vi, ui]
@@ -102,27 +122,43 @@ def normal_to_depth(
     return out, weights
 
 
-def plane_fit_normal(depth, K, image=None, alpha=0.0, kernel_size=3):
-    """Weighted total-least-squares plane by SVD -> normals (3, H, W)."""
+def plane_fit_normal(depth, K, image=None, alpha=0.0, kernel_size=3, valid=None):
+    """Weighted total-least-squares plane by SVD -> normals (3, H, W), defined (H, W).
+
+    Window pixels in holes are left out; a hole, or a window whose valid points span
+    no plane (fewer than 3, or collinear), has no normal (0).
+    """
     h, w = depth.shape
+    valid = _everywhere(depth, valid)
     pts = _points(depth, K)
     r = kernel_size // 2
     out = np.zeros((3, h, w))
+    defined = np.zeros((h, w), bool)
     Kinv = np.linalg.inv(K)
     for v in range(h):
         for u in range(w):
-            P, W = [], []
+            if not valid[v, u]:
+                continue
+            P, W, pixels = [], [], []
             for dv in range(-r, r + 1):
                 for du in range(-r, r + 1):
                     vj, uj = v + dv, u + du
-                    if 0 <= vj < h and 0 <= uj < w:
+                    if 0 <= vj < h and 0 <= uj < w and valid[vj, uj]:
                         P.append(pts[vj, uj])
                         W.append(_weight(image, v, u, vj, uj, alpha))
+                        pixels.append((uj, vj, 1.0))
+            # Valid pixels on one image line: their points lie in a plane through the camera.
+            if np.linalg.matrix_rank(np.array(pixels)) < 3:
+                continue
             P, W = np.array(P), np.array(W)
             mean = (W[:, None] * P).sum(0) / W.sum()
             A = np.sqrt(W)[:, None] * (P - mean)
-            n = np.linalg.svd(A)[2][-1]
+            _, singular, vt = np.linalg.svd(A)
+            if singular[1] < 1e-9 * singular[0]:
+                continue
+            n = vt[-1]
             if n @ (Kinv @ np.array([u, v, 1.0])) > 0:
                 n = -n
             out[:, v, u] = n
-    return out
+            defined[v, u] = True
+    return out, defined

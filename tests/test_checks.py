@@ -76,6 +76,13 @@ def every_core_op():
     dn.losses.smoothness_loss(depth, image, order=2)
     dn.losses.gradient_matching_loss(image, image.flip(-1))
     dn.losses.explainability_loss(torch.rand(2, 1, H, W))
+    dn.losses.smoothness_loss(depth, image, order=2, mixed=True)
+    measured = depth > 1.2
+    holey = torch.where(measured, depth, torch.zeros(()))
+    normals, defined = dn.depth_to_normal(holey, K, image, valid=measured)
+    dn.normal_to_depth(holey, normals, K, image, valid=defined)
+    dn.plane_fit_normal(holey, K, image, valid=measured)
+    dn.inverse_warp(image, holey, pose, K, valid=measured)
 
 
 @pytest.mark.parametrize("work", [objective_step, every_core_op], ids=["objective", "ops"])

@@ -163,15 +163,62 @@ def check_like(
 
 def check_depth(depth: object, name: str = "depth", *, min_size: int = 1) -> Tensor:
     """Check a ``(B, 1, H, W)`` depth map that must be finite and positive everywhere."""
-    depth = check_map(depth, name, channels=1)
+    depth, _ = _checked_depth(depth, None, name, min_size, hint="")
+    return depth
+
+
+_HOLES_HINT = (
+    "; for depth with holes pass valid= (e.g. valid=depth > 0), or fill them with "
+    "depthnormal.fill_invalid_depth"
+)
+
+
+def check_depth_valid(
+    depth: object, valid: object, name: str = "depth", *, min_size: int = 1
+) -> tuple[Tensor, Tensor | None]:
+    """Check depth under the invalid-depth rule of the geometry ops; return ``(depth, valid)``.
+
+    Without ``valid`` every pixel must be finite and positive. With a bool
+    ``(B, 1, H, W)`` ``valid``, only the pixels where it is true must be; the others
+    may hold anything (0, negative, NaN, inf) and are never read.
+    """
+    return _checked_depth(depth, valid, name, min_size, hint=_HOLES_HINT)
+
+
+def _checked_depth(
+    depth: object, valid: object, name: str, min_size: int, hint: str
+) -> tuple[Tensor, Tensor | None]:
+    depth = check_map(depth, name, channels=1, finite=False)
     h, w = depth.shape[-2:]
     if h < min_size or w < min_size:
         raise ValueError(f"{name} must be at least {min_size}x{min_size} pixels, got {h}x{w}")
     if depth.shape[0] == 0:
         raise ValueError(f"{name} must have a non-empty batch, got {_fmt_shape(depth.shape)}")
-    if checks_enabled() and not bool(depth.detach().amin() > 0):
-        raise ValueError(f"{name} must be strictly positive everywhere, got minimum {float(depth.min())}")
-    return depth
+    mask: Tensor | None = None
+    if valid is not None:
+        mask = check_tensor(valid, "valid")
+        if mask.dtype != torch.bool:
+            raise TypeError(f"valid must be a bool tensor (e.g. depth > 0), got {mask.dtype}")
+        check_like(mask.to(depth.dtype), "valid", depth, name, channels=1, finite=False)
+    if not checks_enabled():
+        return depth, mask
+    with torch.no_grad():
+        d = depth.detach()
+        if mask is None:
+            if not _all_finite(d):
+                raise ValueError(f"{name} must be finite everywhere, got NaN or inf values{hint}")
+            if not bool(d.amin() > 0):
+                raise ValueError(
+                    f"{name} must be strictly positive everywhere, got minimum {float(d.min())}{hint}"
+                )
+        else:
+            bad = mask & ~(torch.isfinite(d) & (d > 0))
+            if bool(bad.any()):
+                raise ValueError(
+                    f"{name} must be finite and positive where valid is true, got {int(bad.sum())} "
+                    "pixels that are not"
+                )
+    return depth, mask
 
 
 def check_intrinsics(

@@ -72,14 +72,19 @@ def test_textured_plane_reproduces_the_target_view():
     assert float(err.max()) < 2e-3
 
 
-def test_valid_is_false_behind_the_camera_and_for_non_positive_depth():
+def test_valid_is_false_behind_the_camera_and_in_holes():
     depth = torch.full((1, 1, H, W), 8.0, dtype=torch.float64)
     depth[..., :4, :] = 3.0  # these points end up behind the source camera
     depth[..., 10, 5] = 0.0
     depth[..., 11, 6] = -1.0
+    depth[..., 12, 7] = float("nan")
     pose = torch.eye(4, dtype=torch.float64)
     pose[2, 3] = -5.0  # source camera 5 units in front of the target camera
-    warped, valid = inverse_warp(coordinate_image(), depth, pose[None], K)
+    with pytest.raises(ValueError, match="valid="):
+        inverse_warp(coordinate_image(), depth, pose[None], K)
+    measured = depth.isfinite() & (depth > 0)
+    warped, valid = inverse_warp(coordinate_image(), depth, pose[None], K, valid=measured)
+    depth = torch.where(measured, depth, 0.0)
     # Expected, from the definition: X_s = X_t + (0, 0, -5), projected with K.
     X = depth[0, 0] * rays(K, H, W)
     zs = X[2] - 5.0

@@ -31,3 +31,17 @@ scores: dict[str, Tensor] = depth_metrics(refined.detach(), depth)
 
 with dn.disable_checks():
     fast: Tensor = dn.depth_to_normal(depth, K)
+
+# Depth with holes: a named tuple per result, the masks typed as Tensors.
+sensor: Tensor = torch.where(torch.rand(2, 1, 32, 48) > 0.1, depth, torch.zeros(()))
+measured: Tensor = sensor > 0
+holey: dn.MaskedNormals = dn.depth_to_normal(sensor, K, image, valid=measured)
+holey_refined: dn.MaskedDepth = dn.normal_to_depth(sensor, holey.normals, K, valid=holey.valid)
+gap: Tensor = holey_refined.depth - sensor
+(filled_too, filled_valid), holey_weights = dn.normal_to_depth(
+    sensor, holey.normals, K, valid=holey.valid, return_weights=True
+)
+fitted, fitted_valid = dn.plane_fit_normal(sensor, K, valid=measured)
+module_normals: dn.MaskedNormals = dn.DepthToNormal()(sensor, K, valid=measured)
+plain_normals: Tensor = dn.DepthToNormal()(depth, K)
+holey_warp: dn.WarpResult = dn.inverse_warp(image, sensor, pose, K, valid=measured)

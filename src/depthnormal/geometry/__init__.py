@@ -8,6 +8,7 @@ from depthnormal.geometry.camera import (
     scale_intrinsics,
 )
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, DepthToNormal, depth_to_normal
+from depthnormal.geometry.masked import MaskedDepth, MaskedNormals
 from depthnormal.geometry.normal_to_depth import NEIGHBOR_OFFSETS, NormalToDepth, normal_to_depth
 from depthnormal.geometry.plane_fit import PlaneFitNormal, plane_fit_normal
 from depthnormal.geometry.pose import (
@@ -25,6 +26,8 @@ __all__ = [
     "NEIGHBOR_OFFSETS",
     "DepthToNormal",
     "InverseWarp",
+    "MaskedDepth",
+    "MaskedNormals",
     "NormalToDepth",
     "PlaneFitNormal",
     "WarpResult",

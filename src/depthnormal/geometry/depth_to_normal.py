@@ -51,6 +51,13 @@ pair at all, and a border pixel beside a color edge would otherwise keep a singl
 pair, which may cross the edge, so no edge weight could discount it. The interior
 uses exactly the paper's four pairs.
 
+**Holes.** With a ``valid`` mask, a pair counts only where both members and the
+pixel itself are valid: a hole is treated like the outside of the image, so the
+pixels around it keep their complete pairs (and, where a paper pair is lost, the
+two extra quadrant pairs step in, as at the border). A pixel is valid in the output
+where it is valid and keeps at least one pair; elsewhere its normal is the zero
+vector (what :func:`~depthnormal.metrics.angular_errors` reads as "no normal").
+
 **Edge weights.** A pair's weight is :math:`w_{p_0} w_{p_1}`; the per-pixel weights
 are rescaled so that the largest is 1 (the normal is scale-invariant), so a large
 ``alpha`` never underflows every weight to zero.
@@ -58,13 +65,15 @@ are rescaled so that the largest is 1 (the normal is scale-invariant), so a larg
 
 from __future__ import annotations
 
+from typing import overload
+
 import torch
 from torch import Tensor, nn
 
 from depthnormal._checks import (
     check_alpha,
     check_choice,
-    check_depth,
+    check_depth_valid,
     check_intrinsics,
     check_like,
     check_positive_int,
@@ -87,6 +96,7 @@ from depthnormal.geometry._stencil import (
     shifted_exp_weights,
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
+from depthnormal.geometry.masked import MaskedNormals
 
 __all__ = ["DEFAULT_ALPHA", "DepthToNormal", "depth_to_normal"]
 
@@ -145,15 +155,42 @@ def _check_options(alpha: float, neighbors: int, dilation: int) -> float:
     return check_alpha(alpha)
 
 
+@overload
 def depth_to_normal(
     depth: Tensor,
     intrinsics: Tensor,
     image: Tensor | None = None,
     *,
+    valid: None = None,
     alpha: float = DEFAULT_ALPHA,
     neighbors: int = 8,
     dilation: int = 1,
-) -> Tensor:
+) -> Tensor: ...
+
+
+@overload
+def depth_to_normal(
+    depth: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    valid: Tensor,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+) -> MaskedNormals: ...
+
+
+def depth_to_normal(
+    depth: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    valid: Tensor | None = None,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+) -> Tensor | MaskedNormals:
     r"""Surface normals from a depth map by weighted neighbor cross products.
 
     The paper's depth-to-normal layer (Eq. 4-5); see the module documentation for
@@ -165,19 +202,26 @@ def depth_to_normal(
         (Kornia's ``depth_to_normals`` returns the opposite orientation.)
         Gradients flow to ``depth`` only; ``image`` is a constant guide.
         float16/bfloat16 inputs are computed in float32 and returned in their dtype.
+        Holes: without ``valid`` every depth must be finite and positive; with it,
+        pixels outside ``valid`` may hold anything and are never read (the rule of
+        every geometry op).
 
     Args:
-        depth: z-depth ``(B, 1, H, W)``, finite and positive, ``H, W >= 2 * dilation``.
+        depth: z-depth ``(B, 1, H, W)``, finite and positive (where ``valid``),
+            ``H, W >= 2 * dilation``.
         intrinsics: pinhole ``(3, 3)`` or ``(B, 3, 3)``.
         image: optional guide ``(B, C, H, W)`` in ``[0, 1]``, any ``C``; edge weights
             :math:`\exp(-\alpha\,\mathrm{mean}_c|I(j) - I(i)|)` come from it. Without an
             image the weights are uniform.
+        valid: optional bool ``(B, 1, H, W)``: the measured pixels of depth with holes
+            (e.g. ``depth > 0`` for Kinect or LiDAR depth).
         alpha: edge-weight sharpness; ``0`` turns edge-awareness off.
         neighbors: ``8`` (the paper's four pairs) or ``4`` (the quadrant pairs).
         dilation: neighbor distance in pixels.
 
     Returns:
-        Unit normals ``(B, 3, H, W)``, channel order ``(x, y, z)``, dtype of ``depth``.
+        Unit normals ``(B, 3, H, W)``, channel order ``(x, y, z)``, dtype of ``depth``;
+        with ``valid``, a :class:`MaskedNormals` ``(normals, valid)``.
 
     Raises:
         ValueError: on mis-shaped inputs, non-positive or non-finite depth, singular
@@ -192,8 +236,13 @@ def depth_to_normal(
         torch.Size([1, 3, 12, 16])
         >>> bool((normals[:, 2] == -1).all())
         True
+        >>> holey = depth.clone()
+        >>> holey[..., 4:6, 4:6] = 0.0                  # no measurement there
+        >>> normals, valid = depth_to_normal(holey, K, valid=holey > 0)
+        >>> int((~valid).sum()), bool((normals[:, 2][valid[:, 0]] == -1).all())
+        (4, True)
     """
-    depth = check_depth(depth)
+    depth, valid = check_depth_valid(depth, valid)
     alpha = _check_options(alpha, neighbors, dilation)
     batch, _, height, width = depth.shape
     # Every pixel needs a horizontal and a vertical neighbor inside the image.
@@ -206,26 +255,27 @@ def depth_to_normal(
     k = k.to(dtype)
     d = depth.to(dtype)
     device = depth.device
+    pairs = _PAPER_PAIRS + _CORNER_PAIRS if neighbors == 8 else _QUADRANT_PAIRS
+    # A neighbor counts where it lies inside the image and, with holes, is valid.
+    present: dict[Offset, Tensor] = {}
+    for o in sorted({o for pair in pairs for o in pair}):
+        present[o] = inside(height, width, o, device, dilation)
+    if valid is not None:
+        valid_map = valid.to(dtype)
+        for o in present:
+            present[o] = present[o] & valid & (shift(valid_map, o, dilation) > 0)
+        # Holes are never read: any finite stand-in keeps the zero-weight terms at 0.
+        d = torch.where(valid, d, torch.ones_like(d))
 
-    def pair_inside(pair: Pair) -> Tensor:
-        return inside(height, width, pair[0], device, dilation) & inside(
-            height, width, pair[1], device, dilation
-        )
-
+    masks = [present[o0] & present[o1] for o0, o1 in pairs]
     if neighbors == 8:
-        pairs = _PAPER_PAIRS + _CORNER_PAIRS
-        masks = [pair_inside(pair) for pair in pairs]
         interior = masks[0] & masks[1] & masks[2] & masks[3]
         masks[4] = masks[4] & ~interior
         masks[5] = masks[5] & ~interior
-    else:
-        pairs = _QUADRANT_PAIRS
-        masks = [pair_inside(pair) for pair in pairs]
 
     differences = None
     if image is not None and alpha > 0:
-        used = tuple(sorted({o for pair in pairs for o in pair}))
-        differences = image_differences(image.to(dtype), used, dilation)
+        differences = image_differences(image.to(dtype), tuple(present), dilation)
     # image_differences sums over channels; the channel mean folds into alpha.
     channels = 1 if image is None else image.shape[1]
     weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
@@ -260,9 +310,18 @@ def depth_to_normal(
     n_z = u_c * p_sum - v_c * q_sum + s_sum
     # |n| >= |S| / |r| > 0 for positive depth; the clamp only guards underflow of
     # absurdly small depths.
-    inv_norm = torch.rsqrt((n_x * n_x + n_y * n_y + n_z * n_z).clamp_min(torch.finfo(dtype).tiny))
-    normals = torch.cat([n_x, n_y, n_z], dim=1) * inv_norm
-    return normals.to(depth.dtype)
+    squared = n_x * n_x + n_y * n_y + n_z * n_z
+    if valid is None:
+        inv_norm = torch.rsqrt(squared.clamp_min(torch.finfo(dtype).tiny))
+        return (torch.cat([n_x, n_y, n_z], dim=1) * inv_norm).to(depth.dtype)
+    has_pair = masks[0]
+    for mask in masks[1:]:
+        has_pair = has_pair | mask
+    defined = valid & has_pair
+    # n = 0 without pairs: normalize a stand-in there so that neither value nor gradient blows up.
+    inv_norm = torch.rsqrt(torch.where(defined, squared, 1.0).clamp_min(torch.finfo(dtype).tiny))
+    normals = torch.cat([n_x, n_y, n_z], dim=1) * (inv_norm * defined.to(dtype))
+    return MaskedNormals(normals.to(depth.dtype), defined)
 
 
 class DepthToNormal(nn.Module):
@@ -275,8 +334,8 @@ class DepthToNormal(nn.Module):
 
     Shape:
         - depth: ``(B, 1, H, W)``; intrinsics: ``(3, 3)`` or ``(B, 3, 3)``;
-          image: ``(B, C, H, W)`` or ``None``.
-        - output: ``(B, 3, H, W)``.
+          image: ``(B, C, H, W)`` or ``None``; valid: bool ``(B, 1, H, W)`` or ``None``.
+        - output: ``(B, 3, H, W)``, or :class:`MaskedNormals` with ``valid``.
 
     Example:
         >>> layer = DepthToNormal(alpha=10.0)
@@ -291,16 +350,27 @@ class DepthToNormal(nn.Module):
         self.neighbors = neighbors
         self.dilation = dilation
 
-    def forward(self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None) -> Tensor:
-        """Normals ``(B, 3, H, W)`` of ``depth``; see :func:`depth_to_normal`."""
-        return depth_to_normal(
-            depth,
-            intrinsics,
-            image,
-            alpha=self.alpha,
-            neighbors=self.neighbors,
-            dilation=self.dilation,
-        )
+    @overload
+    def forward(
+        self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None, valid: None = None
+    ) -> Tensor: ...
+
+    @overload
+    def forward(
+        self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None, *, valid: Tensor
+    ) -> MaskedNormals: ...
+
+    def forward(
+        self, depth: Tensor, intrinsics: Tensor, image: Tensor | None = None, valid: Tensor | None = None
+    ) -> Tensor | MaskedNormals:
+        """Normals ``(B, 3, H, W)`` of ``depth`` (with ``valid``, :class:`MaskedNormals`).
+
+        See :func:`depth_to_normal`.
+        """
+        a, n, d = self.alpha, self.neighbors, self.dilation
+        if valid is None:
+            return depth_to_normal(depth, intrinsics, image, alpha=a, neighbors=n, dilation=d)
+        return depth_to_normal(depth, intrinsics, image, valid=valid, alpha=a, neighbors=n, dilation=d)
 
     def extra_repr(self) -> str:
         """The options, for ``repr``."""

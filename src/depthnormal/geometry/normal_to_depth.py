@@ -28,6 +28,11 @@ The ratio is invariant to the sign of :math:`N`, so normals of either orientatio
 describe the same plane; camera-facing normals (the library convention) are the
 case of the paper's rule :math:`N(i) \cdot r(j) < -\epsilon`.
 
+**Holes.** With a ``valid`` mask, a neighbor's plane is a candidate only where the
+neighbor is valid (its depth and normal measured), and only valid pixels receive
+candidates: a hole drops out like the outside of the image. The output is valid
+exactly where the input is; holes are 0 in the output depth.
+
 Gradients reach :math:`D_o` both directly and, when ``normals`` was computed from
 it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
 ``detach_normals=True`` cuts the second path.
@@ -43,11 +48,12 @@ from torch import Tensor, nn
 from depthnormal._checks import (
     check_alpha,
     check_choice,
-    check_depth,
+    check_depth_valid,
     check_intrinsics,
     check_like,
     check_number,
     check_positive_int,
+    checks_enabled,
 )
 from depthnormal._dtype import working_dtype
 from depthnormal.geometry._stencil import (
@@ -60,6 +66,7 @@ from depthnormal.geometry._stencil import (
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
+from depthnormal.geometry.masked import MaskedDepth
 
 __all__ = ["NEIGHBOR_OFFSETS", "NormalToDepth", "normal_to_depth"]
 
@@ -87,6 +94,7 @@ def normal_to_depth(
     intrinsics: Tensor,
     image: Tensor | None = None,
     *,
+    valid: None = None,
     alpha: float = DEFAULT_ALPHA,
     neighbors: int = 8,
     dilation: int = 1,
@@ -104,6 +112,7 @@ def normal_to_depth(
     intrinsics: Tensor,
     image: Tensor | None = None,
     *,
+    valid: None = None,
     alpha: float = DEFAULT_ALPHA,
     neighbors: int = 8,
     dilation: int = 1,
@@ -114,12 +123,49 @@ def normal_to_depth(
 ) -> tuple[Tensor, Tensor]: ...
 
 
+@overload
 def normal_to_depth(
     depth: Tensor,
     normals: Tensor,
     intrinsics: Tensor,
     image: Tensor | None = None,
     *,
+    valid: Tensor,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+    max_ratio: float = 2.0,
+    eps: float = 1e-3,
+    detach_normals: bool = False,
+    return_weights: Literal[False] = False,
+) -> MaskedDepth: ...
+
+
+@overload
+def normal_to_depth(
+    depth: Tensor,
+    normals: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    valid: Tensor,
+    alpha: float = DEFAULT_ALPHA,
+    neighbors: int = 8,
+    dilation: int = 1,
+    max_ratio: float = 2.0,
+    eps: float = 1e-3,
+    detach_normals: bool = False,
+    return_weights: Literal[True],
+) -> tuple[MaskedDepth, Tensor]: ...
+
+
+def normal_to_depth(
+    depth: Tensor,
+    normals: Tensor,
+    intrinsics: Tensor,
+    image: Tensor | None = None,
+    *,
+    valid: Tensor | None = None,
     alpha: float = DEFAULT_ALPHA,
     neighbors: int = 8,
     dilation: int = 1,
@@ -127,7 +173,7 @@ def normal_to_depth(
     eps: float = 1e-3,
     detach_normals: bool = False,
     return_weights: bool = False,
-) -> Tensor | tuple[Tensor, Tensor]:
+) -> Tensor | tuple[Tensor, Tensor] | MaskedDepth | tuple[MaskedDepth, Tensor]:
     r"""Depth regularized by the neighbors' local planes (paper Eq. 6).
 
     See the module documentation for the formula and the validity rules.
@@ -136,13 +182,19 @@ def normal_to_depth(
         OpenCV camera frame, z-depth, unit normals facing the camera (either
         orientation gives the same result). ``image`` is a constant guide: no
         gradient flows to it. float16/bfloat16 are computed in float32 and returned in
-        the input dtype.
+        the input dtype. Holes: without ``valid`` every depth must be finite and
+        positive; with it, pixels outside ``valid`` (depth and normals) may hold
+        anything and are never read.
 
     Args:
-        depth: initial depth :math:`D_o` ``(B, 1, H, W)``, finite and positive.
-        normals: ``(B, 3, H, W)``, finite; need not be exactly unit length.
+        depth: initial depth :math:`D_o` ``(B, 1, H, W)``, finite and positive (where
+            ``valid``).
+        normals: ``(B, 3, H, W)``, finite (where ``valid``); need not be exactly unit
+            length.
         intrinsics: pinhole ``(3, 3)`` or ``(B, 3, 3)``.
         image: optional guide ``(B, C, H, W)`` in ``[0, 1]`` for the edge weights.
+        valid: optional bool ``(B, 1, H, W)``: where depth and normals are defined,
+            e.g. the mask :func:`~depthnormal.geometry.depth_to_normal` returns.
         alpha: edge-weight sharpness; ``0`` (or no image) gives uniform weights.
         neighbors: ``8`` or ``4`` candidates per pixel.
         dilation: neighbor distance in pixels.
@@ -153,10 +205,11 @@ def normal_to_depth(
         return_weights: also return the renormalized candidate weights.
 
     Returns:
-        Depth :math:`D_n` ``(B, 1, H, W)`` in the dtype of ``depth``; with
-        ``return_weights`` also the weights ``(B, K, H, W)`` (``K`` = ``neighbors``,
-        channels in the order of ``NEIGHBOR_OFFSETS[K]``), which sum to 1 where a
-        candidate was valid and are all zero where the pixel kept its input depth.
+        Depth :math:`D_n` ``(B, 1, H, W)`` in the dtype of ``depth`` (with ``valid``, a
+        :class:`MaskedDepth` ``(depth, valid)``); with ``return_weights`` a pair of
+        that and the weights ``(B, K, H, W)`` (``K`` = ``neighbors``, channels in the
+        order of ``NEIGHBOR_OFFSETS[K]``), which sum to 1 where a candidate was valid
+        and are all zero where the pixel kept its input depth.
 
     Raises:
         ValueError: on mis-shaped inputs, non-positive or non-finite depth, non-finite
@@ -169,9 +222,14 @@ def normal_to_depth(
         >>> normals = torch.tensor([0.0, 0.0, -1.0]).view(1, 3, 1, 1).expand(1, 3, 12, 16)
         >>> torch.allclose(normal_to_depth(depth, normals, K), depth)
         True
+        >>> holey = depth.clone()
+        >>> holey[..., 4:6, 4:6] = 0.0
+        >>> refined, valid = normal_to_depth(holey, normals, K, valid=holey > 0)
+        >>> torch.equal(refined, holey), torch.equal(valid, holey > 0)
+        (True, True)
     """
-    depth = check_depth(depth)
-    check_like(normals, "normals", depth, "depth", channels=3)
+    depth, valid = check_depth_valid(depth, valid)
+    check_like(normals, "normals", depth, "depth", channels=3, finite=valid is None)
     alpha, max_ratio, eps = _check_options(alpha, neighbors, dilation, max_ratio, eps)
     batch, _, height, width = depth.shape
     # Every candidate needs its source pixel inside the image.
@@ -184,6 +242,12 @@ def normal_to_depth(
     k = k.to(dtype)
     d = depth.to(dtype)
     n = (normals.detach() if detach_normals else normals).to(dtype)
+    if valid is not None:
+        if checks_enabled() and not bool(torch.isfinite(n.detach()).logical_or(~valid).all()):
+            raise ValueError("normals must be finite where valid is true, got NaN or inf values")
+        # Holes are never read; finite stand-ins keep the masked-out arithmetic finite.
+        d = torch.where(valid, d, torch.ones_like(d))
+        n = torch.where(valid, n, torch.zeros_like(n))
 
     fx, fy, _, _ = intrinsics_parameters(k)
     u_c, v_c = _centered_coordinates(k, height, width)
@@ -197,7 +261,7 @@ def normal_to_depth(
     offsets = NEIGHBOR_OFFSETS[neighbors]
     lo, hi = 1.0 / float(max_ratio), float(max_ratio)
     candidates: list[Tensor] = []
-    valid: list[Tensor] = []
+    candidate_valid: list[Tensor] = []
     for du, dv in offsets:
         # Everything is computed at the source pixel i and shifted once to the target
         # j = i - (du, dv): one shift per candidate keeps the backward cheap. Shifts
@@ -206,15 +270,20 @@ def normal_to_depth(
         usable = denominator.abs() > eps
         ratio = facing / torch.where(usable, denominator, torch.ones_like(denominator))
         ok = usable & (ratio >= lo) & (ratio <= hi)
+        if valid is not None:
+            ok = ok & valid
         candidates.append(shift(d * ratio, (du, dv), dilation))
-        valid.append(shift(ok.to(dtype), (du, dv), dilation) > 0)
+        received = shift(ok.to(dtype), (du, dv), dilation) > 0
+        candidate_valid.append(received if valid is None else received & valid)
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
         # A channel sum: the channel mean folds into alpha.
-        weights = shifted_exp_weights([differences[o] for o in offsets], valid, alpha / image.shape[1])
+        weights = shifted_exp_weights(
+            [differences[o] for o in offsets], candidate_valid, alpha / image.shape[1]
+        )
     else:
-        weights = [m.to(dtype) for m in valid]
+        weights = [m.to(dtype) for m in candidate_valid]
     numerator = weights[0] * candidates[0]
     total = weights[0]
     for w, cand in zip(weights[1:], candidates[1:], strict=True):
@@ -222,11 +291,13 @@ def normal_to_depth(
         total = total + w
     has_candidate = total > 0
     safe_total = torch.where(has_candidate, total, torch.ones_like(total))
-    refined = torch.where(has_candidate, numerator / safe_total, d).to(depth.dtype)
-    if not return_weights:
-        return refined
-    normalized = torch.cat(weights, dim=1) / safe_total
-    return refined, normalized.to(depth.dtype)
+    refined = torch.where(has_candidate, numerator / safe_total, d)
+    normalized = (torch.cat(weights, dim=1) / safe_total).to(depth.dtype) if return_weights else None
+    if valid is None:
+        plain = refined.to(depth.dtype)
+        return plain if normalized is None else (plain, normalized)
+    masked = MaskedDepth((refined * valid.to(dtype)).to(depth.dtype), valid)
+    return masked if normalized is None else (masked, normalized)
 
 
 class NormalToDepth(nn.Module):
@@ -242,8 +313,9 @@ class NormalToDepth(nn.Module):
 
     Shape:
         - depth ``(B, 1, H, W)``, normals ``(B, 3, H, W)``, intrinsics ``(3, 3)`` or
-          ``(B, 3, 3)``, image ``(B, C, H, W)`` or ``None``.
-        - output ``(B, 1, H, W)``.
+          ``(B, 3, 3)``, image ``(B, C, H, W)`` or ``None``, valid bool
+          ``(B, 1, H, W)`` or ``None``.
+        - output ``(B, 1, H, W)``, or :class:`MaskedDepth` with ``valid``.
 
     Example:
         >>> layer = NormalToDepth(alpha=10.0)
@@ -268,23 +340,66 @@ class NormalToDepth(nn.Module):
         self.dilation = dilation
         self.detach_normals = detach_normals
 
+    @overload
     def forward(
-        self, depth: Tensor, normals: Tensor, intrinsics: Tensor, image: Tensor | None = None
-    ) -> Tensor:
-        """Refined depth ``(B, 1, H, W)``; see :func:`normal_to_depth`."""
-        out = normal_to_depth(
+        self,
+        depth: Tensor,
+        normals: Tensor,
+        intrinsics: Tensor,
+        image: Tensor | None = None,
+        valid: None = None,
+    ) -> Tensor: ...
+
+    @overload
+    def forward(
+        self,
+        depth: Tensor,
+        normals: Tensor,
+        intrinsics: Tensor,
+        image: Tensor | None = None,
+        *,
+        valid: Tensor,
+    ) -> MaskedDepth: ...
+
+    def forward(
+        self,
+        depth: Tensor,
+        normals: Tensor,
+        intrinsics: Tensor,
+        image: Tensor | None = None,
+        valid: Tensor | None = None,
+    ) -> Tensor | MaskedDepth:
+        """Refined depth ``(B, 1, H, W)`` (with ``valid``, :class:`MaskedDepth`).
+
+        See :func:`normal_to_depth`.
+        """
+        a, n, d, r, e = self.alpha, self.neighbors, self.dilation, self.max_ratio, self.eps
+        if valid is None:
+            return normal_to_depth(
+                depth,
+                normals,
+                intrinsics,
+                image,
+                alpha=a,
+                neighbors=n,
+                dilation=d,
+                max_ratio=r,
+                eps=e,
+                detach_normals=self.detach_normals,
+            )
+        return normal_to_depth(
             depth,
             normals,
             intrinsics,
             image,
-            alpha=self.alpha,
-            neighbors=self.neighbors,
-            dilation=self.dilation,
-            max_ratio=self.max_ratio,
-            eps=self.eps,
+            valid=valid,
+            alpha=a,
+            neighbors=n,
+            dilation=d,
+            max_ratio=r,
+            eps=e,
             detach_normals=self.detach_normals,
         )
-        return out
 
     def extra_repr(self) -> str:
         """The options, for ``repr``."""

@@ -20,6 +20,7 @@ from torch import Tensor, nn
 
 from depthnormal._checks import (
     check_choice,
+    check_depth_valid,
     check_intrinsics,
     check_map,
     check_number,
@@ -68,6 +69,7 @@ def inverse_warp(
     pose: Tensor,
     intrinsics: Tensor,
     *,
+    valid: Tensor | None = None,
     source_intrinsics: Tensor | None = None,
     padding_mode: PaddingMode = "zeros",
     eps: float = 1e-3,
@@ -77,16 +79,18 @@ def inverse_warp(
     Conventions:
         ``pose`` is ``T_target_to_source`` (maps target-camera points into the
         source camera). Pixel centers at integers, ``align_corners=True``
-        sampling. Target pixels whose depth is not positive are allowed and
-        simply invalid.
+        sampling. Holes: without ``valid`` every target depth must be finite and
+        positive; with it, pixels outside ``valid`` may hold anything, are never
+        read and are invalid in the result (the rule of every geometry op).
 
     Args:
         source: source image ``(B, C, H_s, W_s)``.
-        depth: target depth ``(B, 1, H, W)``, finite (non-positive values mark
-            invalid pixels).
+        depth: target depth ``(B, 1, H, W)``, finite and positive (where ``valid``).
         pose: ``T_target_to_source`` ``(B, 4, 4)``, or ``(4, 4)`` / ``(1, 4, 4)`` for the
             whole batch; rigid.
         intrinsics: target camera ``(3, 3)`` or ``(B, 3, 3)``.
+        valid: optional bool ``(B, 1, H, W)``: the measured target pixels of depth
+            with holes.
         source_intrinsics: source camera, default ``intrinsics``.
         padding_mode: ``grid_sample`` padding for samples outside the source; only
             matters for invalid pixels' values, which are zeroed anyway.
@@ -95,7 +99,7 @@ def inverse_warp(
     Returns:
         A :class:`WarpResult` ``(warped, valid)``: ``warped`` ``(B, C, H, W)`` in the dtype of ``source``,
         zero where invalid; ``valid`` bool ``(B, 1, H, W)``, false exactly where the
-        target depth is not positive, the point is not in front of the source camera
+        target pixel is a hole, the point is not in front of the source camera
         (:math:`z_s \le \epsilon`), or it projects outside the source image
         (:math:`u \notin [0, W_s - 1]` or :math:`v \notin [0, H_s - 1]`, with
         :math:`10^{-3}` pixel of tolerance so that rounding never drops a point that
@@ -114,7 +118,7 @@ def inverse_warp(
         (True, True)
     """
     source = check_map(source, "source")
-    depth = check_map(depth, "depth", channels=1)
+    depth, measured = check_depth_valid(depth, valid)
     batch, _, height, width = depth.shape
     check_same_device(source, "source", depth, "depth")
     if source.shape[0] != batch:
@@ -142,6 +146,9 @@ def inverse_warp(
 
     dtype = working_dtype(depth.dtype)
     d = depth.to(dtype)
+    if measured is not None:
+        # Holes are never read: a finite stand-in, marked invalid below.
+        d = torch.where(measured, d, torch.ones_like(d))
     T = pose.to(dtype)
     points = d * _rays(k_t.to(dtype), height, width)  # (B, 3, H, W)
     moved = torch.einsum("bij,bjhw->bihw", T[:, :3, :3], points) + T[:, :3, 3].view(batch, 3, 1, 1)
@@ -153,7 +160,10 @@ def inverse_warp(
     # _BORDER_TOLERANCE pixels of overshoot and sample those at the border itself.
     tol = _BORDER_TOLERANCE
     inside = (u >= -tol) & (u <= w_s - 1 + tol) & (v >= -tol) & (v <= h_s - 1 + tol)
+    # d > 0 holds for checked inputs; kept so that unchecked ones stay invalid, never NaN.
     valid = (d > 0) & in_front & inside
+    if measured is not None:
+        valid = valid & measured
     # Invalid samples: finite and far outside [-1, 1]; they are zeroed below.
     u = torch.where(valid, u.clamp(0, w_s - 1), torch.full_like(u, -2.0 * w_s))
     v = torch.where(valid, v.clamp(0, h_s - 1), torch.full_like(v, -2.0 * h_s))
@@ -192,6 +202,7 @@ class InverseWarp(nn.Module):
         pose: Tensor,
         intrinsics: Tensor,
         source_intrinsics: Tensor | None = None,
+        valid: Tensor | None = None,
     ) -> WarpResult:
         """``(warped, valid)``; see :func:`inverse_warp`."""
         return inverse_warp(
@@ -199,6 +210,7 @@ class InverseWarp(nn.Module):
             depth,
             pose,
             intrinsics,
+            valid=valid,
             source_intrinsics=source_intrinsics,
             padding_mode=self.padding_mode,
             eps=self.eps,
