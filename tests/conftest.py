@@ -1,5 +1,6 @@
 import os
 
+import pytest
 import torch
 from hypothesis import HealthCheck, settings
 
@@ -15,3 +16,15 @@ settings.register_profile(
 )
 settings.register_profile("thorough", max_examples=600, deadline=None, derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+# The device sweep: every public op on the CPU, and on CUDA when a GPU is present
+# (`pytest -m cuda` runs only the CUDA cases).
+DEVICES = [pytest.param("cpu", id="cpu")]
+if torch.cuda.is_available():
+    DEVICES.append(pytest.param("cuda", id="cuda", marks=pytest.mark.cuda))
+
+
+@pytest.fixture(params=DEVICES)
+def device(request) -> torch.device:
+    """Each device the suite can run on: ``cpu`` always, ``cuda`` where present."""
+    return torch.device(request.param)

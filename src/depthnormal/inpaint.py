@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from depthnormal._checks import check_alpha, check_like, check_map, check_positive_int, checks_enabled
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal._edges import color_difference, edge_weight
 
 __all__ = ["fill_invalid_depth", "inpaint_depth"]
@@ -42,6 +42,7 @@ def _check_valid(depth: Tensor, valid: Tensor) -> None:
         raise ValueError("depth must be finite where valid is true, got NaN or inf values")
 
 
+@exact_under_autocast
 def fill_invalid_depth(depth: Tensor, valid: Tensor) -> Tensor:
     """Fill pixels where ``valid`` is false by repeated averaging of filled neighbors.
 
@@ -116,6 +117,7 @@ def _relax(x: Tensor, known: Tensor, weights: Tensor, iterations: int, omega: fl
     return x
 
 
+@exact_under_autocast
 def inpaint_depth(
     depth: Tensor,
     valid: Tensor,

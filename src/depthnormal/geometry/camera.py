@@ -23,7 +23,7 @@ from depthnormal._checks import (
     check_tensor,
     checks_enabled,
 )
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 
 __all__ = [
     "back_project",
@@ -84,6 +84,7 @@ def _pinhole(points: Tensor, intrinsics: Tensor, z: Tensor) -> tuple[Tensor, Ten
     return fx * points[:, 0:1] / z + cx, fy * points[:, 1:2] / z + cy
 
 
+@exact_under_autocast
 def pixel_rays(intrinsics: Tensor, height: int, width: int) -> Tensor:
     r"""The ray :math:`K^{-1} [u, v, 1]^T` of every pixel, with unit z.
 
@@ -112,6 +113,7 @@ def pixel_rays(intrinsics: Tensor, height: int, width: int) -> Tensor:
     return _rays(k.to(working_dtype(k.dtype)), height, width)
 
 
+@exact_under_autocast
 def back_project(depth: Tensor, intrinsics: Tensor) -> Tensor:
     r"""Back-project a depth map to camera-frame points :math:`\phi = D\,K^{-1}[u, v, 1]^T`.
 
@@ -141,6 +143,7 @@ def back_project(depth: Tensor, intrinsics: Tensor) -> Tensor:
     return (depth.to(dtype) * rays).to(depth.dtype)
 
 
+@exact_under_autocast
 def project(points: Tensor, intrinsics: Tensor, *, eps: float = 1e-6) -> Tensor:
     r"""Project camera-frame points to pixel coordinates ``(u, v)``.
 

@@ -78,7 +78,7 @@ from depthnormal._checks import (
     check_like,
     check_positive_int,
 )
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.geometry._stencil import (
     DOWN,
     DOWN_LEFT,
@@ -181,6 +181,7 @@ def depth_to_normal(
 ) -> MaskedNormals: ...
 
 
+@exact_under_autocast
 def depth_to_normal(
     depth: Tensor,
     intrinsics: Tensor,

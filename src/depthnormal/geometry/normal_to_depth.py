@@ -55,7 +55,7 @@ from depthnormal._checks import (
     check_positive_int,
     checks_enabled,
 )
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.geometry._stencil import (
     OFFSETS_4,
     OFFSETS_8,
@@ -159,6 +159,7 @@ def normal_to_depth(
 ) -> tuple[MaskedDepth, Tensor]: ...
 
 
+@exact_under_autocast
 def normal_to_depth(
     depth: Tensor,
     normals: Tensor,

@@ -44,7 +44,7 @@ from depthnormal._checks import (
     check_like,
     check_positive_int,
 )
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal._edges import color_difference, edge_weight
 from depthnormal.geometry.camera import _rays
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
@@ -127,6 +127,7 @@ def plane_fit_normal(
 ) -> MaskedNormals: ...
 
 
+@exact_under_autocast
 def plane_fit_normal(
     depth: Tensor,
     intrinsics: Tensor,

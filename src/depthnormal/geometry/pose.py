@@ -24,6 +24,7 @@ from kornia.geometry.conversions import axis_angle_to_rotation_matrix, rotation_
 from torch import Tensor
 
 from depthnormal._checks import check_finite, check_floating, check_tensor, checks_enabled
+from depthnormal._dtype import exact_under_autocast
 
 __all__ = [
     "RotationParametrization",
@@ -44,6 +45,7 @@ def _check_parametrization(rotation: str) -> None:
         raise ValueError(f"rotation must be one of {list(_PARAMETRISATIONS)}, got {rotation!r}")
 
 
+@exact_under_autocast
 def euler_to_rotation_matrix(angles: Tensor) -> Tensor:
     r"""Rotation matrices :math:`R_x(r_x) R_y(r_y) R_z(r_z)` from ``(..., 3)`` angles.
 
@@ -80,6 +82,7 @@ def euler_to_rotation_matrix(angles: Tensor) -> Tensor:
     return torch.stack(rows, dim=-1).reshape(*angles.shape[:-1], 3, 3)
 
 
+@exact_under_autocast
 def rotation_matrix_to_euler(rotation: Tensor) -> Tensor:
     r"""Angles ``(r_x, r_y, r_z)`` with :math:`R = R_x R_y R_z`.
 
@@ -108,6 +111,7 @@ def rotation_matrix_to_euler(rotation: Tensor) -> Tensor:
     return torch.stack([rx, ry, rz], dim=-1)
 
 
+@exact_under_autocast
 def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrization) -> Tensor:
     r"""``(B, 6)`` pose vectors ``[tx, ty, tz, rx, ry, rz]`` to ``(B, 4, 4)`` transforms.
 
@@ -140,6 +144,7 @@ def pose_vec_to_matrix(vec: Tensor, rotation: RotationParametrization) -> Tensor
     return torch.cat([top, bottom], dim=-2)
 
 
+@exact_under_autocast
 def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrization) -> Tensor:
     """``(..., 4, 4)`` rigid transforms to ``(..., 6)`` vectors; inverse of :func:`pose_vec_to_matrix`.
 
@@ -166,6 +171,7 @@ def pose_matrix_to_vec(matrix: Tensor, rotation: RotationParametrization) -> Ten
     return torch.cat([t, r], dim=-1)
 
 
+@exact_under_autocast
 def invert_pose(matrix: Tensor) -> Tensor:
     r"""Inverse of rigid transforms: :math:`[R, t]^{-1} = [R^T, -R^T t]`.
 
@@ -194,6 +200,7 @@ def invert_pose(matrix: Tensor) -> Tensor:
     return torch.cat([top, matrix[..., 3:4, :]], dim=-2)
 
 
+@exact_under_autocast
 def check_rigid(matrix: object, name: str = "pose", *, atol: float = 1e-4) -> Tensor:
     r"""Raise ``ValueError`` unless ``matrix`` holds rigid transforms ``(..., 4, 4)``.
 

@@ -26,7 +26,7 @@ from depthnormal._checks import (
     check_number,
     check_same_device,
 )
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.geometry.camera import _pinhole, _rays
 from depthnormal.geometry.pose import check_rigid
 
@@ -63,6 +63,7 @@ def _check_options(padding_mode: str, eps: float) -> float:
     return check_number(eps, "eps", low=0.0)
 
 
+@exact_under_autocast
 def inverse_warp(
     source: Tensor,
     depth: Tensor,

@@ -16,12 +16,13 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_map, checks_enabled
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["ExplainabilityLoss", "explainability_loss"]
 
 
+@exact_under_autocast
 def explainability_loss(
     mask: Tensor, *, from_logits: bool = False, eps: float = 1e-6, reduction: Reduction = "mean"
 ) -> Tensor:

@@ -13,12 +13,13 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["GradientMatchingLoss", "gradient_matching_loss"]
 
 
+@exact_under_autocast
 def gradient_matching_loss(
     prediction: Tensor,
     target: Tensor,

@@ -44,6 +44,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_alpha, check_map, check_number, check_tensor
+from depthnormal._dtype import exact_under_autocast
 from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.normal_to_depth import normal_to_depth
@@ -214,6 +215,7 @@ class DepthNormalLoss(nn.Module):
         super().__init__()
         self.config = config or ObjectiveConfig()
 
+    @exact_under_autocast
     def forward(
         self,
         target: Tensor,

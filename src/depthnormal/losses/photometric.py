@@ -16,12 +16,13 @@ import kornia
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask, check_number
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["PhotometricLoss", "photometric_error", "photometric_loss"]
 
 
+@exact_under_autocast
 def photometric_error(prediction: Tensor, target: Tensor, *, ssim_weight: float = 0.0) -> Tensor:
     """Per-pixel photometric error ``(B, 1, H, W)``: channel-mean L1, optionally mixed with SSIM.
 
@@ -55,6 +56,7 @@ def _photometric_error(prediction: Tensor, target: Tensor, ssim_weight: float) -
     return (1.0 - ssim_weight) * l1 + ssim_weight * (1.0 - ssim).clamp(0.0, 2.0) / 2.0
 
 
+@exact_under_autocast
 def photometric_loss(
     prediction: Tensor,
     target: Tensor,

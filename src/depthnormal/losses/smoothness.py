@@ -36,7 +36,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal._checks import check_alpha, check_choice, check_like, check_map
-from depthnormal._dtype import working_dtype
+from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal._edges import color_difference, edge_weight
 from depthnormal.losses._reduce import REDUCTIONS, Reduction
 
@@ -81,6 +81,7 @@ def _mixed_edge_weight(image: Tensor | None, alpha: float) -> Tensor | None:
     return edge_weight(step, alpha)
 
 
+@exact_under_autocast
 def smoothness_loss(
     values: Tensor,
     image: Tensor | None = None,
