@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from depthnormal.formats import DataFileError
 from depthnormal.formats.kitti import (
     KittiCalibration,
     format_calib_value,
@@ -99,7 +100,7 @@ def test_read_kitti_calibration_and_the_velodyne_to_image_chain(tmp_path):
     x = np.array([2.0, 1.0, 0.5])  # a Velodyne point
     expected = P_rect @ np.append(R_rect @ (velo_R @ x + [0.1, 0.2, 0.3]), 1.0)
     assert np.allclose(velodyne_to_image(calib) @ np.append(x, 1.0), expected)
-    with pytest.raises(KeyError):
+    with pytest.raises(DataFileError, match=r"calib_cam_to_cam\.txt: has no S_rect_03 entry"):
         read_kitti_calibration(tmp_path, camera=3)
 
 

@@ -8,7 +8,16 @@ File formats (KITTI raw, per date folder):
 * ``calib_velo_to_cam.txt``: ``R:`` (9 values, row-major) and ``T:`` (3 values), the
   rigid transform from the Velodyne frame (x forward, y left, z up) into the
   unrectified camera-0 frame;
-* ``velodyne_points/data/*.bin``: float32 ``N x 4`` rows ``x, y, z, reflectance``.
+* ``velodyne_points/data/*.bin``: float32 ``N x 4`` rows ``x, y, z, reflectance``;
+* ``oxts/data/*.txt``: one line of 30 numbers per frame (GPS/IMU: position, attitude,
+  velocities ``vn ve vf vl vu`` at indices 6-10, accelerations, rates, accuracies, modes).
+
+**Malformed files.** The readers raise :class:`~depthnormal.formats.DataFileError` (a
+:class:`ValueError`) whose one-line message names the file, the line where it applies, and
+what is wrong: a missing or non-numeric calibration entry, one with the wrong number of
+values, intrinsics that are not a pinhole matrix, a scan whose size is not a whole number
+of points or that holds non-finite values, an OXTS record without 30 numbers. A missing
+file is a :class:`FileNotFoundError`.
 
 **Projection** (the Eigen-split ground truth of Eigen et al. 2014, as exported by the
 SfMLearner / Monodepth evaluation tools): a Velodyne point :math:`X` maps to
@@ -37,12 +46,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthnormal.formats._files import DataFileError, pinhole_problem, read_text
+
 __all__ = [
     "KittiCalibration",
     "format_calib_value",
     "project_velodyne",
     "read_calib_file",
     "read_kitti_calibration",
+    "read_oxts",
     "read_velodyne",
     "velodyne_to_image",
     "write_calib_file",
@@ -64,6 +76,7 @@ def read_calib_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
     Raises:
         FileNotFoundError: if the file does not exist.
+        ~depthnormal.formats.DataFileError: if it is not a text file.
 
     Example:
         >>> import tempfile, pathlib
@@ -74,15 +87,40 @@ def read_calib_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
         {'T': array([ 1.  , -0.25,  3.  ])}
     """
     out: dict[str, np.ndarray] = {}
-    for line in Path(path).read_text().splitlines():
-        if ":" not in line:
-            continue
-        key, _, rest = line.partition(":")
+    for key, (_, rest) in _calib_entries(path).items():
         try:
-            out[key.strip()] = np.array([float(v) for v in rest.split()], dtype=np.float64)
+            out[key] = np.array([float(v) for v in rest.split()], dtype=np.float64)
         except ValueError:
             continue
     return out
+
+
+def _calib_entries(path: str | os.PathLike) -> dict[str, tuple[int, str]]:
+    """``{key: (line number, text after the colon)}`` of a calibration file."""
+    entries: dict[str, tuple[int, str]] = {}
+    for number, line in enumerate(read_text(path).splitlines(), 1):
+        if ":" in line:
+            key, _, rest = line.partition(":")
+            entries[key.strip()] = (number, rest)
+    return entries
+
+
+def _calib_values(path: Path, entries: dict[str, tuple[int, str]], key: str, count: int) -> np.ndarray:
+    """The ``count`` finite numbers of entry ``key``, or a :class:`DataFileError` naming the line."""
+    if key not in entries:
+        raise DataFileError(path, f"has no {key} entry")
+    line, text = entries[key]
+    try:
+        values = np.array([float(v) for v in text.split()], dtype=np.float64)
+    except ValueError:
+        raise DataFileError(
+            path, f"{key} must hold {count} numbers, got {text.strip()!r}", line=line
+        ) from None
+    if values.size != count:
+        raise DataFileError(path, f"{key} must hold {count} numbers, got {values.size}", line=line)
+    if not np.isfinite(values).all():
+        raise DataFileError(path, f"{key} holds NaN or inf", line=line)
+    return values
 
 
 def format_calib_value(values: np.ndarray | float) -> str:
@@ -158,7 +196,10 @@ def read_kitti_calibration(calib_dir: str | os.PathLike, camera: int = 2) -> Kit
 
     Raises:
         FileNotFoundError: if a file is missing.
-        KeyError: if a needed entry is missing.
+        ~depthnormal.formats.DataFileError: if a needed entry is missing, not numbers, of the wrong length, or
+            not a camera (``P_rect``'s left block must be pinhole intrinsics, ``S_rect`` a
+            positive whole width and height), naming the file and line.
+        ValueError: if ``camera`` is not 0-3.
 
     Example:
         >>> import tempfile, pathlib
@@ -170,16 +211,29 @@ def read_kitti_calibration(calib_dir: str | os.PathLike, camera: int = 2) -> Kit
         ...     read_kitti_calibration(d).image_size
         (32, 104)
     """
+    if camera not in (0, 1, 2, 3):
+        raise ValueError(f"camera must be 0, 1, 2 or 3, got {camera!r}")
     calib_dir = Path(calib_dir)
-    cam = read_calib_file(calib_dir / "calib_cam_to_cam.txt")
-    velo = read_calib_file(calib_dir / "calib_velo_to_cam.txt")
+    cam_path, velo_path = calib_dir / "calib_cam_to_cam.txt", calib_dir / "calib_velo_to_cam.txt"
+    cam, velo = _calib_entries(cam_path), _calib_entries(velo_path)
     velo_to_cam = np.eye(4)
-    velo_to_cam[:3, :3] = velo["R"].reshape(3, 3)
-    velo_to_cam[:3, 3] = velo["T"]
-    width, height = cam[f"S_rect_{camera:02d}"]
+    velo_to_cam[:3, :3] = _calib_values(velo_path, velo, "R", 9).reshape(3, 3)
+    velo_to_cam[:3, 3] = _calib_values(velo_path, velo, "T", 3)
+    size_key, p_key = f"S_rect_{camera:02d}", f"P_rect_{camera:02d}"
+    width, height = _calib_values(cam_path, cam, size_key, 2)
+    if not (width >= 1 and height >= 1 and width == round(width) and height == round(height)):
+        raise DataFileError(
+            cam_path,
+            f"{size_key} must be a positive whole width and height, got {width:g} {height:g}",
+            line=cam[size_key][0],
+        )
+    P_rect = _calib_values(cam_path, cam, p_key, 12).reshape(3, 4)
+    problem = pinhole_problem(P_rect[:, :3])
+    if problem is not None:
+        raise DataFileError(cam_path, f"the intrinsics of {p_key} {problem}", line=cam[p_key][0])
     return KittiCalibration(
-        P_rect=cam[f"P_rect_{camera:02d}"].reshape(3, 4),
-        R_rect=cam["R_rect_00"].reshape(3, 3),
+        P_rect=P_rect,
+        R_rect=_calib_values(cam_path, cam, "R_rect_00", 9).reshape(3, 3),
         velo_to_cam=velo_to_cam,
         image_size=(round(height), round(width)),
     )
@@ -213,6 +267,11 @@ def read_velodyne(path: str | os.PathLike) -> np.ndarray:
     Returns:
         The points.
 
+    Raises:
+        FileNotFoundError: if the file does not exist.
+        ~depthnormal.formats.DataFileError: if its size is not a whole number of 16-byte points (a truncated
+            or foreign file) or it holds NaN or inf.
+
     Example:
         >>> import tempfile, pathlib
         >>> with tempfile.TemporaryDirectory() as d:
@@ -220,7 +279,63 @@ def read_velodyne(path: str | os.PathLike) -> np.ndarray:
         ...     read_velodyne(pathlib.Path(d) / "0.bin").shape
         (2, 4)
     """
-    return np.fromfile(os.fspath(path), dtype=np.float32).reshape(-1, 4)
+    if Path(path).is_dir():
+        raise DataFileError(path, "is a folder, not a Velodyne scan")
+    data = np.fromfile(os.fspath(path), dtype=np.uint8)
+    if data.size % 16:
+        raise DataFileError(
+            path,
+            f"is not a Velodyne scan: {data.size} bytes is not a whole number of points "
+            "(4 float32 each, 16 bytes); truncated?",
+        )
+    points = data.view(np.float32).reshape(-1, 4)
+    if not np.isfinite(points).all():
+        bad = int((~np.isfinite(points)).any(axis=1).sum())
+        raise DataFileError(path, f"is not a Velodyne scan: {bad} of {len(points)} points hold NaN or inf")
+    return points
+
+
+# Values per OXTS record (KITTI raw ``oxts/data/*.txt``).
+_OXTS_VALUES = 30
+
+
+def read_oxts(path: str | os.PathLike) -> np.ndarray:
+    r"""Read one KITTI OXTS record as its 30 float64 values (see the module notes).
+
+    Args:
+        path: an ``oxts/data/<frame>.txt`` file.
+
+    Returns:
+        ``(30,)`` float64: ``lat lon alt roll pitch yaw vn ve vf vl vu ...`` in file order.
+
+    Raises:
+        FileNotFoundError: if the file does not exist.
+        ~depthnormal.formats.DataFileError: if it does not hold 30 numbers on its first line.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     f = pathlib.Path(d) / "0000000000.txt"
+        ...     _ = f.write_text(" ".join(["0"] * 8 + ["3.0", "4.0"] + ["0"] * 20) + "\n")
+        ...     values = read_oxts(f)
+        >>> values.shape, float(np.hypot(values[8], values[9]))
+        ((30,), 5.0)
+    """
+    lines = [(n, line) for n, line in enumerate(read_text(path).splitlines(), 1) if line.strip()]
+    if not lines:
+        raise DataFileError(path, f"is empty: an OXTS record holds {_OXTS_VALUES} numbers")
+    number, text = lines[0]
+    try:
+        values = np.array([float(v) for v in text.split()], dtype=np.float64)
+    except ValueError:
+        raise DataFileError(
+            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {text.strip()[:80]!r}", line=number
+        ) from None
+    if values.size != _OXTS_VALUES:
+        raise DataFileError(
+            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {values.size}", line=number
+        )
+    return values
 
 
 def write_velodyne(path: str | os.PathLike, points: np.ndarray) -> None:

@@ -5,12 +5,17 @@
   and validation ground truth;
 * :class:`KittiEigenTest` -- the Eigen test split with Velodyne depth and normals;
 * :func:`build_datasets` -- the training and validation sets of a
-  :class:`~depthnormal.sfm.TrainConfig`.
+  :class:`~depthnormal.sfm.TrainConfig`;
+* :func:`size_batches` -- batches of one image size for evaluating sets of mixed sizes;
+* :class:`DataFileError` -- what a malformed data file raises: a :class:`ValueError`
+  whose one-line message names the file (and line) and what is wrong.
 
 The synthetic scenes live in :mod:`depthnormal.synthetic`; the KITTI file formats
 (calibration, Velodyne) in :mod:`depthnormal.formats.kitti`.
 """
 
+from depthnormal.formats import DataFileError
+from depthnormal.sfm.data._io import size_batches
 from depthnormal.sfm.data.build import build_datasets
 from depthnormal.sfm.data.eigen import EIGEN_TEST_SCENES, KittiEigenTest
 from depthnormal.sfm.data.prepare import PrepareSummary, prepare_kitti, projection_for_size
@@ -18,6 +23,7 @@ from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation
 
 __all__ = [
     "EIGEN_TEST_SCENES",
+    "DataFileError",
     "KittiEigenTest",
     "KittiPrepared",
     "KittiPreparedEvaluation",
@@ -25,4 +31,5 @@ __all__ = [
     "build_datasets",
     "prepare_kitti",
     "projection_for_size",
+    "size_batches",
 ]

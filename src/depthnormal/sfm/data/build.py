@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from torch.utils.data import Dataset
 
 from depthnormal.sfm.config import TrainConfig
-from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation
+from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation, _NoItemsError
 
 
 def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
@@ -52,8 +54,10 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
         return train_set, val_set
     assert config.data_dir is not None
     train_set = KittiPrepared(config.data_dir, "train", config.sequence_length, (config.height, config.width))
-    try:
-        kitti_val: Dataset | None = KittiPreparedEvaluation(config.data_dir, "val", config.sequence_length)
-    except (FileNotFoundError, ValueError):
-        kitti_val = None
+    kitti_val: Dataset | None = None
+    if (Path(config.data_dir) / "val.txt").is_file():
+        try:
+            kitti_val = KittiPreparedEvaluation(config.data_dir, "val", config.sequence_length)
+        except _NoItemsError:
+            kitti_val = None
     return train_set, kitti_val

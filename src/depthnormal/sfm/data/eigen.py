@@ -10,11 +10,23 @@ ground truth, as the paper does (the inpainting is
 :func:`~depthnormal.inpaint.inpaint_depth`, an image-guided smooth fill of
 inverse depth in the spirit of the NYUv2 toolbox's colorization fill that the
 paper used). Both count only where a laser point landed.
+
+**Checks.** Opening the set parses every line of the list, reads the calibration of
+every date it names, and checks that every image and scan exists, before any work; a
+malformed line, a malformed calibration or a missing file stops there. An item whose
+image is not a readable PNG, is not the size the calibration gives (``S_rect``: the
+projection would put the laser points at the wrong pixels), or whose scan is not a
+Velodyne ``.bin`` or has no point in the image stops when it is read. Each raises
+:class:`~depthnormal.formats.DataFileError` (a :class:`ValueError`) or
+:class:`FileNotFoundError`, its one-line message naming the file (and line). The
+images of one split may differ in size (the five dates of the Eigen split do); batch
+them with :func:`~depthnormal.sfm.data.size_batches`.
 """
 
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,13 +34,16 @@ from typing import Any
 import torch
 from torch.utils.data import Dataset
 
+from depthnormal.formats import DataFileError
+from depthnormal.formats._files import read_text
 from depthnormal.formats.kitti import (
+    KittiCalibration,
     project_velodyne,
     read_kitti_calibration,
     read_velodyne,
     velodyne_to_image,
 )
-from depthnormal.sfm.data._io import evaluation_item, read_image
+from depthnormal.sfm.data._io import evaluation_item, image_size, read_image
 
 #: The 28 drives of the Eigen et al. (2014) test split, excluded from training.
 EIGEN_TEST_SCENES: frozenset[str] = frozenset(
@@ -48,15 +63,33 @@ EIGEN_TEST_SCENES: frozenset[str] = frozenset(
 )
 
 
-def _parse_eigen_line(line: str) -> tuple[str, str, str]:
-    """``(date, drive_sync, frame)`` from either file-list format."""
+_FORMATS = "a line must be '<date>/<drive>/image_0N/data/<frame>.png' or '<date>/<drive> <frame> [l|r]'"
+_SIDES = {"l": 2, "r": 3}
+_IMAGE_DIR = re.compile(r"image_0([0-3])")
+
+
+def _parse_eigen_line(line: str, camera: int) -> tuple[str, str, str]:
+    """``(date, drive_sync, frame)`` from either file-list format; ValueError if malformed."""
     parts = line.split()
-    if len(parts) >= 2 and "/" in parts[0] and not parts[0].endswith(".png"):
-        date, drive = parts[0].split("/")[:2]
-        return date, drive, parts[1]
-    path = Path(parts[0])
-    # <date>/<drive>/image_02/data/<frame>.png
-    return path.parts[0], path.parts[1], path.stem
+    if len(parts) == 1:
+        path = Path(parts[0])
+        folder = _IMAGE_DIR.fullmatch(path.parts[2]) if len(path.parts) == 5 else None
+        if folder is None or path.parts[3] != "data" or path.suffix != ".png" or not path.stem.isdigit():
+            raise ValueError(f"{_FORMATS}, got {line.strip()[:100]!r}")
+        if int(folder.group(1)) != camera:
+            raise ValueError(
+                f"names camera {folder.group(1)} ({path.parts[2]}), the set reads camera {camera}"
+            )
+        return path.parts[0], path.parts[1], path.stem
+    folder_parts = Path(parts[0]).parts if len(parts) in (2, 3) else ()
+    if len(folder_parts) != 2 or not parts[1].isdigit() or (len(parts) == 3 and parts[2] not in _SIDES):
+        raise ValueError(f"{_FORMATS}, got {line.strip()[:100]!r}")
+    if len(parts) == 3 and _SIDES[parts[2]] != camera:
+        raise ValueError(
+            f"names side {parts[2]!r} (camera {_SIDES[parts[2]]}), the set reads camera {camera}"
+        )
+    # KITTI raw names frames with 10 digits; monodepth2's lists may drop the zeros.
+    return folder_parts[0], folder_parts[1], f"{int(parts[1]):010d}"
 
 
 class KittiEigenTest(Dataset):
@@ -73,7 +106,10 @@ class KittiEigenTest(Dataset):
     ``crop="eigen"``, ``max_depth=80`` and the network's input size.
 
     Raises:
-        FileNotFoundError: if ``file_list`` is a path that does not exist.
+        FileNotFoundError: if ``file_list`` is a path that does not exist, or an image,
+            scan or calibration file it names.
+        ~depthnormal.formats.DataFileError: if a line of the list or a calibration file is
+            malformed (here), or an image or scan (when read); see the module notes.
         ValueError: if the list is empty.
 
     Example:
@@ -95,27 +131,73 @@ class KittiEigenTest(Dataset):
         camera: int = 2,
     ) -> None:
         self.raw = Path(raw_dir)
+        if camera not in (0, 1, 2, 3):
+            raise ValueError(f"camera must be 0, 1, 2 or 3, got {camera!r}")
+        self.camera = camera
         if isinstance(file_list, (str, os.PathLike)) and Path(file_list).is_file():
-            lines = Path(file_list).read_text().splitlines()
+            source = os.fspath(file_list)
+            lines = read_text(file_list).splitlines()
         elif isinstance(file_list, (str, os.PathLike)):
             raise FileNotFoundError(f"file list not found: {file_list}")
         else:
+            source = "the Eigen file list"
             lines = list(file_list)
-        self.entries = [_parse_eigen_line(line) for line in lines if line.strip()]
+        self.entries: list[tuple[str, str, str]] = []
+        self._calibrations: dict[str, KittiCalibration] = {}
+        for number, line in enumerate(lines, 1):
+            if not line.strip():
+                continue
+            try:
+                date, drive, frame = _parse_eigen_line(line, camera)
+            except ValueError as err:
+                raise DataFileError(source, str(err), line=number) from None
+            for path in (self._image_path(date, drive, frame), self._scan_path(date, drive, frame)):
+                if not path.is_file():
+                    raise FileNotFoundError(f"{source}, line {number}: {path} not found")
+            if date not in self._calibrations:
+                self._calibrations[date] = read_kitti_calibration(self.raw / date, camera=camera)
+            self.entries.append((date, drive, frame))
         if not self.entries:
             raise ValueError("the Eigen file list is empty")
-        self.camera = camera
+
+    def _image_path(self, date: str, drive: str, frame: str) -> Path:
+        return self.raw / date / drive / f"image_{self.camera:02d}" / "data" / f"{frame}.png"
+
+    def _scan_path(self, date: str, drive: str, frame: str) -> Path:
+        return self.raw / date / drive / "velodyne_points" / "data" / f"{frame}.bin"
+
+    def _check_size(self, path: Path, size: tuple[int, int], date: str) -> None:
+        h, w = self._calibrations[date].image_size
+        if tuple(size) != (h, w):
+            raise DataFileError(
+                path,
+                f"is {size[0]}x{size[1]} pixels (HxW), but S_rect_{self.camera:02d} of "
+                f"{self.raw / date / 'calib_cam_to_cam.txt'} is {h}x{w}: the calibration does not "
+                "describe this image",
+            )
 
     def __len__(self) -> int:
         return len(self.entries)
 
+    def image_size(self, index: int) -> tuple[int, int]:
+        """``(H, W)`` of item ``index``'s image, from the file's header (checked against ``S_rect``)."""
+        date, drive, frame = self.entries[index]
+        path = self._image_path(date, drive, frame)
+        size = image_size(path)
+        self._check_size(path, size, date)
+        return size
+
     def __getitem__(self, index: int) -> dict[str, Any]:
         date, drive, frame = self.entries[index]
-        drive_dir = self.raw / date / drive
-        image = read_image(drive_dir / f"image_{self.camera:02d}" / "data" / f"{frame}.png")
+        calib = self._calibrations[date]
+        path = self._image_path(date, drive, frame)
+        image = read_image(path)
         h, w = image.shape[-2:]
-        calib = read_kitti_calibration(self.raw / date, camera=self.camera)
-        scan = read_velodyne(drive_dir / "velodyne_points" / "data" / f"{frame}.bin")
+        self._check_size(path, (h, w), date)
+        scan_path = self._scan_path(date, drive, frame)
+        scan = read_velodyne(scan_path)
         depth = torch.from_numpy(project_velodyne(scan, velodyne_to_image(calib), h, w)).float()[None]
+        if not bool((depth > 0).any()):
+            raise DataFileError(scan_path, f"no point of the scan ({len(scan)} points) lands in the image")
         K = torch.from_numpy(calib.intrinsics).float()
         return evaluation_item(image, depth, K)

@@ -12,12 +12,31 @@ the paper. Snippets go to ``val.txt`` by a hash of drive, frame and seed.
 ``align_corners=False``, the intrinsics with the library's one rule,
 :func:`~depthnormal.geometry.scale_intrinsics`, and the Velodyne projection of
 the validation ground truth with the same pixel map (:func:`projection_for_size`).
+Both start from the calibration's own image size (``S_rect_0c``), the size its
+``P_rect_0c`` describes; a frame of any other size is refused, naming it, rather
+than given intrinsics of the wrong scale.
+
+**Malformed input** stops the preparation with a one-line
+:class:`~depthnormal.formats.DataFileError` (a :class:`ValueError`) or
+:class:`FileNotFoundError` naming the file: a corrupt or truncated PNG, a frame of
+another size than the calibration's, a malformed calibration (see
+:mod:`depthnormal.formats.kitti`), an OXTS record that is not 30 numbers or a frame
+without one (where the drive has ``oxts/data``; a drive without it keeps all frames),
+a Velodyne scan that is not whole float32 points.
+
+**Nothing half-written.** The output is written into a hidden folder beside
+``out_dir`` (``.<name>.partial-*``) and renamed into place only when complete, so a
+failure or an interruption leaves ``out_dir`` as it was (a folder a kill left behind
+is removed by the next preparation into the same ``out_dir``). An ``out_dir`` that
+exists and is not empty is refused unless ``overwrite=True``, which replaces it whole.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import secrets
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +47,12 @@ import torch
 from torch import Tensor
 
 from depthnormal._checks import check_sequence_length
+from depthnormal.formats import DataFileError
 from depthnormal.formats.kitti import (
+    KittiCalibration,
     project_velodyne,
     read_kitti_calibration,
+    read_oxts,
     read_velodyne,
     velodyne_to_image,
 )
@@ -47,16 +69,86 @@ def _drive_name(drive_dir: Path) -> str:
     return drive_dir.name.removesuffix("_sync")
 
 
-def _speeds(drive_dir: Path, count: int) -> np.ndarray | None:
-    """Planar vehicle speed (m/s) per frame from oxts (fields vf, vl at 8, 9), or None."""
-    files = sorted((drive_dir / "oxts" / "data").glob("*.txt"))
-    if len(files) < count:
+def _speeds(drive_dir: Path, frames: Sequence[Path]) -> np.ndarray | None:
+    """Planar vehicle speed (m/s) of each frame from its oxts record (vf, vl at 8, 9).
+
+    None for a drive without ``oxts/data``; a frame without a record is an error.
+    """
+    folder = drive_dir / "oxts" / "data"
+    if not folder.is_dir():
         return None
     speeds = []
-    for f in files[:count]:
-        fields = f.read_text().split()
-        speeds.append(float(np.hypot(float(fields[8]), float(fields[9]))))
+    for frame in frames:
+        record = folder / f"{frame.stem}.txt"
+        if not record.is_file():
+            raise FileNotFoundError(
+                f"{record} not found: the drive has oxts records but none for frame {frame.name} "
+                "(its speed decides whether it is static)"
+            )
+        values = read_oxts(record)
+        if not np.isfinite(values[8:10]).all():
+            raise DataFileError(record, f"the velocities vf, vl must be finite, got {values[8]} {values[9]}")
+        speeds.append(float(np.hypot(values[8], values[9])))
     return np.asarray(speeds)
+
+
+def _frame(path: Path, calib: KittiCalibration, camera: int, size: tuple[int, int]) -> Tensor:
+    """A raw frame at the calibration's size, resized to ``size``; refuses any other size."""
+    image = read_image(path)
+    h, w = image.shape[-2:]
+    if (h, w) != tuple(calib.image_size):
+        H, W = calib.image_size
+        raise DataFileError(
+            path,
+            f"is {h}x{w} pixels (HxW), but S_rect_{camera:02d} of "
+            f"{path.parents[3] / 'calib_cam_to_cam.txt'} is {H}x{W}: its intrinsics would be "
+            "scaled wrongly (all frames of a drive must have the calibration's size)",
+        )
+    return resize(image, size)
+
+
+def _check_out_dir(raw: Path, out: Path, overwrite: bool) -> None:
+    """Refuse an output that would clobber data; before any work."""
+    raw_abs, out_abs = raw.resolve(), out.resolve()
+    if raw_abs == out_abs or out_abs in raw_abs.parents:
+        raise ValueError(f"the output folder {out} holds the raw data {raw}: choose another one")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"the output folder {out} is a file")
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise ValueError(
+            f"the output folder {out} exists and is not empty: remove it, choose another one, "
+            "or overwrite it (overwrite=True; prepare-kitti --overwrite)"
+        )
+
+
+def _partial_prefix(out: Path) -> str:
+    return f".{out.name}.partial-"
+
+
+def _start_partial(out: Path) -> Path:
+    """A fresh hidden folder beside ``out``; removes those a killed preparation left."""
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        for stale in parent.glob(_partial_prefix(out) + "*"):
+            if stale.is_dir():
+                shutil.rmtree(stale, ignore_errors=True)
+        partial = parent / f"{_partial_prefix(out)}{os.getpid()}-{secrets.token_hex(4)}"
+        partial.mkdir()
+    except OSError as err:
+        raise ValueError(f"cannot write the output folder {out}: {err.strerror or err}") from None
+    return partial
+
+
+def _move_into_place(partial: Path, out: Path) -> None:
+    """Rename the finished ``partial`` to ``out``, replacing an existing ``out`` whole."""
+    if out.exists():
+        old = out.parent / f"{_partial_prefix(out)}old-{secrets.token_hex(4)}"
+        out.rename(old)
+        partial.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        partial.rename(out)
 
 
 def _in_val(folder: str, frame: str, val_fraction: float, seed: int) -> bool:
@@ -121,6 +213,7 @@ def prepare_kitti(
     val_fraction: float = 0.1,
     seed: int = 0,
     image_format: ImageFormat = "jpg",
+    overwrite: bool = False,
 ) -> PrepareSummary:
     """Convert KITTI raw drives into SfMLearner's prepared format (see the module notes).
 
@@ -137,13 +230,17 @@ def prepare_kitti(
             those get the Velodyne ground truth as ``<frame>_depth.npy``.
         seed: seed of that split.
         image_format: ``"jpg"`` (SfMLearner's) or ``"png"``.
+        overwrite: replace an ``out_dir`` that exists and is not empty (otherwise refused).
 
     Returns:
         A :class:`PrepareSummary`.
 
     Raises:
-        FileNotFoundError: if ``raw_dir`` holds no drive.
-        ValueError: on bad options.
+        FileNotFoundError: if ``raw_dir`` holds no drive, or a file it needs is missing.
+        ~depthnormal.formats.DataFileError: if an input file is malformed (see the module notes); ``out_dir``
+            is left as it was.
+        ValueError: on bad options, or an ``out_dir`` that is a file, holds ``raw_dir``,
+            cannot be written, or is not empty without ``overwrite``.
 
     Example:
         >>> import tempfile
@@ -161,10 +258,46 @@ def prepare_kitti(
         raise ValueError(f"image_format must be one of {get_args(ImageFormat)}, got {image_format!r}")
     if not 0.0 <= val_fraction < 1.0:
         raise ValueError(f"val_fraction must lie in [0, 1), got {val_fraction}")
+    bad = [c for c in cameras if c not in (0, 1, 2, 3)]
+    if bad or not cameras:
+        raise ValueError(f"cameras must be some of 0, 1, 2, 3, got {tuple(cameras)}")
     drives = sorted(p for p in raw.glob("*/*_sync") if p.is_dir())
     if not drives:
         raise FileNotFoundError(f"no KITTI drives (<date>/<date>_drive_NNNN_sync) under {raw}")
-    out.mkdir(parents=True, exist_ok=True)
+    _check_out_dir(raw, out, overwrite)
+    partial = _start_partial(out)
+    try:
+        summary = _prepare_into(
+            drives,
+            partial,
+            (height, width),
+            sequence_length,
+            cameras,
+            min_speed,
+            val_fraction,
+            seed,
+            image_format,
+        )
+        _move_into_place(partial, out)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return summary
+
+
+def _prepare_into(
+    drives: list[Path],
+    out: Path,
+    size: tuple[int, int],
+    sequence_length: int,
+    cameras: Sequence[int],
+    min_speed: float,
+    val_fraction: float,
+    seed: int,
+    image_format: str,
+) -> PrepareSummary:
+    """The work of :func:`prepare_kitti`, into the (new, empty) folder ``out``."""
+    height, width = size
     half = sequence_length // 2
     lines: dict[str, list[str]] = {"train": [], "val": []}
     skipped_test: list[str] = []
@@ -179,12 +312,13 @@ def prepare_kitti(
             if len(frames) < sequence_length:
                 continue
             calib = read_kitti_calibration(drive.parent, camera=camera)
-            full_h, full_w = read_image(frames[0]).shape[-2:]
+            # The calibration describes images of its S_rect size; every frame must have it.
+            full = calib.image_size
             K = scale_intrinsics(
-                torch.from_numpy(calib.intrinsics).float(), (full_h / height, full_w / width)
+                torch.from_numpy(calib.intrinsics).float(), (full[0] / height, full[1] / width)
             )
-            P_out = projection_for_size(velodyne_to_image(calib), (full_h, full_w), (height, width))
-            speeds = _speeds(drive, len(frames))
+            P_out = projection_for_size(velodyne_to_image(calib), full, size)
+            speeds = _speeds(drive, frames)
             folder = f"{drive.name}_{camera:02d}"
             target_dir = out / folder
             target_dir.mkdir(exist_ok=True)
@@ -196,7 +330,7 @@ def prepare_kitti(
                     continue
                 for i in range(t - half, t + half + 1):
                     if i not in cache:
-                        cache[i] = resize(read_image(frames[i]), (height, width))
+                        cache[i] = _frame(frames[i], calib, camera, size)
                 for i in [i for i in cache if i < t - half]:
                     del cache[i]
                 strip = torch.cat([cache[i] for i in range(t - half, t + half + 1)], dim=2)
@@ -210,7 +344,8 @@ def prepare_kitti(
                 scan = drive / "velodyne_points" / "data" / f"{name}.bin"
                 if split == "val" and scan.is_file():
                     depth = project_velodyne(read_velodyne(scan), P_out, height, width)
-                    np.save(target_dir / f"{name}_depth.npy", depth.astype(np.float32))
+                    if (depth > 0).any():  # a scan with no point in view is no ground truth
+                        np.save(target_dir / f"{name}_depth.npy", depth.astype(np.float32))
     for split, listed in lines.items():
         (out / f"{split}.txt").write_text("".join(f"{line}\n" for line in listed))
     return PrepareSummary(len(lines["train"]), len(lines["val"]), skipped_test, skipped_static, folders)
