@@ -33,6 +33,7 @@ def main() -> None:
     parser.add_argument("--stage1-steps", type=int, default=QUICK.stage1_steps)
     parser.add_argument("--stage2-steps", type=int, default=QUICK.stage2_steps)
     parser.add_argument("--family", default=QUICK.family, choices=typing.get_args(Family))
+    parser.add_argument("--overwrite", action="store_true", help="replace a previous run in --out")
     args = parser.parse_args()
 
     config = dataclasses.replace(
@@ -42,7 +43,7 @@ def main() -> None:
         stage2_steps=args.stage2_steps,
         family=args.family,
     )
-    result = train(config)
+    result = train(config, overwrite=args.overwrite)
     held_out = SyntheticEvaluation(
         16, 1, config.height, config.width, families=config.families, base_seed=config.seed
     )

@@ -17,6 +17,7 @@ python -c "import torch" 2>/dev/null || python -m pip install --quiet "torch==2.
 python -m pip install --quiet -e ".[sfm]"
 
 out="${1:-runs/main}"
-depthnormal train --recipe quick --out-dir "$out"
+# --overwrite: a rerun replaces the previous main run in "$out" (a train into a used folder is refused).
+depthnormal train --recipe quick --out-dir "$out" --overwrite
 depthnormal evaluate "$out/checkpoint.pt" --scenes 16
 echo "previews: $(ls "$out"/preview_*.png | tr '\n' ' ')"

@@ -24,6 +24,43 @@ TINY = TrainConfig(
 )
 
 
+# The command-line flags of TINY (the quick recipe otherwise, as TINY is TrainConfig's defaults otherwise).
+TINY_FLAGS = (
+    "--height", "32", "--width", "104", "--train-sequences", "2", "--frames-per-sequence", "6",
+    "--val-sequences", "1", "--net-width", "0.125", "--stage1-steps", "6", "--stage2-steps", "4",
+    "--val-every", "0", "--preview-every", "0", "--checkpoint-every", "5", "--no-progress",
+)  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def tiny_flags():
+    """The command-line flags of TINY, as a fresh list."""
+    return list(TINY_FLAGS)
+
+
+@pytest.fixture(scope="session")
+def tiny_train():
+    """``tiny_train(out_dir, *more)``: the argv of ``depthnormal train`` with TINY's settings."""
+
+    def argv(out: Path, *more: str) -> list[str]:
+        return ["train", *TINY_FLAGS, "--out-dir", str(out), *more]
+
+    return argv
+
+
+@pytest.fixture
+def one_line_error(capsys):
+    """``one_line_error()``: the single stderr line of a refused command (no traceback), checked."""
+
+    def read() -> str:
+        err = capsys.readouterr().err
+        assert "Traceback" not in err, err
+        assert len(err.splitlines()) == 1, err
+        return err.strip()
+
+    return read
+
+
 @pytest.fixture(scope="session")
 def tiny():
     """``tiny(folder, **changes)``: a configuration that trains in seconds, its run in ``folder/run``."""

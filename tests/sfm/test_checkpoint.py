@@ -92,9 +92,9 @@ def test_checkpoint_and_config_json_carry_the_format_and_the_version(stage1_run)
     ("header", "by", "written", "use"),
     [
         (
-            {"format": CHECKPOINT_FORMAT - 1, "depthnormal_version": "0.1.0"},
+            {"format": 1, "depthnormal_version": "0.1.0"},
             "depthnormal 0.1.0",
-            f"checkpoint format {CHECKPOINT_FORMAT - 1}",
+            "checkpoint format 1",
             "depthnormal 0.1.0",
         ),
         (
@@ -168,10 +168,10 @@ def test_unreadable_files_are_one_line_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="checkpoint not found"):
         load_checkpoint(tmp_path / "missing.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="is not a readable checkpoint"):
+    with pytest.raises(ValueError, match="is not a PyTorch checkpoint file"):
         load_checkpoint(tmp_path / "junk.pt")
     torch.save([1, 2], tmp_path / "list.pt")
-    with pytest.raises(ValueError, match=r"is not a depthnormal checkpoint \(got list\)"):
+    with pytest.raises(ValueError, match=r"is not a depthnormal checkpoint \(it holds a list, not a dict\)"):
         load_checkpoint(tmp_path / "list.pt")
     (tmp_path / "config.json").write_text("{")
     with pytest.raises(ValueError, match="is not JSON"):

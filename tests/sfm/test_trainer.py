@@ -14,6 +14,7 @@ from depthnormal.sfm import (
     training_step,
 )
 from depthnormal.sfm import trainer as trainer_module
+from depthnormal.sfm.guard import check_loss
 
 
 def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tiny, tmp_path):
@@ -116,7 +117,8 @@ def test_nan_guard_names_the_step_and_the_term(tiny, tmp_path, monkeypatch):
         return total, terms, predictions
 
     monkeypatch.setattr(trainer_module, "training_step", poisoned)
-    with pytest.raises(TrainingDivergedError, match=r"step 0: loss term 'smoothness' is nan"):
+    # Steps are counted as train.csv counts them: the first is step 1.
+    with pytest.raises(TrainingDivergedError, match=r"^step 1 \(stage 1\): loss term 'smoothness' is nan"):
         train(tiny(tmp_path), progress=False)
 
 
@@ -129,5 +131,5 @@ def test_a_network_that_outputs_nan_is_reported_by_the_guard_not_by_an_input_che
     batch = {**images, "intrinsics": K[None]}
     total, terms, _ = training_step(disp_net, pose_net, DepthNormalLoss(), batch)
     assert not bool(torch.isfinite(total))
-    with pytest.raises(TrainingDivergedError, match=r"step 7: loss term"):
-        trainer_module._check_finite(7, total, terms)
+    with pytest.raises(TrainingDivergedError, match=r"step 7 \(stage 2\): loss term"):
+        check_loss(7, 2, total, terms)

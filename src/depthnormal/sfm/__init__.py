@@ -32,10 +32,8 @@ from depthnormal.sfm.ablation import (
 )
 from depthnormal.sfm.checkpoint import (
     CHECKPOINT_FORMAT,
-    capture_rng_state,
     load_checkpoint,
     load_config,
-    restore_rng_state,
     save_checkpoint,
     save_config,
 )
@@ -50,6 +48,7 @@ from depthnormal.sfm.evaluate import (
 from depthnormal.sfm.models import DispNet, PoseExpNet, check_image_size, count_parameters, disparity_to_depth
 from depthnormal.sfm.observability import photometric_contrast
 from depthnormal.sfm.preview import training_preview
+from depthnormal.sfm.rng import capture_rng_state, restore_rng_state
 from depthnormal.sfm.sampler import StepBatchSampler
 from depthnormal.sfm.trainer import (
     TrainingDivergedError,

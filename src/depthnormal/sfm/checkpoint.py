@@ -1,18 +1,29 @@
 """What a run keeps on disk: ``checkpoint.pt`` and ``config.json``, their format version, and resuming.
 
-A checkpoint is a dict saved with :func:`torch.save`: the models' and the
-optimizer's state dicts, the step, the random-number-generator states (torch,
-NumPy, Python) and the run's configuration (:meth:`TrainConfig.to_dict
-<depthnormal.sfm.TrainConfig.to_dict>`). :func:`save_checkpoint` writes to a
-temporary file in the same directory, flushes it to disk and renames it over the
-target (:func:`os.replace` is atomic on POSIX and Windows), so an interrupted
-write leaves either the previous checkpoint or the new one, never a torn file.
+A checkpoint is a dict saved with :func:`torch.save`: the step, the models' and
+the optimizer's state dicts, the random-number-generator states (torch, NumPy,
+Python) and the run's configuration (:meth:`TrainConfig.to_dict
+<depthnormal.sfm.TrainConfig.to_dict>`), all of them **tensors and plain values**
+(``int``, ``float``, ``str``, ``bool``, ``None`` and lists, tuples and dicts of
+them). :func:`load_checkpoint` reads it with ``torch.load(weights_only=True)``, so
+loading never runs code: a file that holds any other Python object is refused, not
+unpickled. :func:`save_checkpoint` writes to a temporary file in the same
+directory, flushes it to disk and renames it over the target (:func:`os.replace`
+is atomic on POSIX and Windows), so an interrupted write leaves either the
+previous checkpoint or the new one, never a torn file; a temporary file that a
+killed process left behind is removed at the next start of a run in that folder
+(:func:`remove_stale_temporaries`).
 
 **Format version.** Every checkpoint and every ``config.json`` carries
 ``"format"`` (:data:`CHECKPOINT_FORMAT`) and ``"depthnormal_version"`` (the
-``depthnormal.__version__`` that wrote it). A file of another format, or one
-without a format, is refused with a one-line ``ValueError`` that names the
-version that wrote it; there is no conversion of older formats.
+``depthnormal.__version__`` that wrote it). Format 3 stores the NumPy and Python
+generator states as tensors; format 2 stored the NumPy state as an array, which
+is still read -- with ``weights_only=True`` and only NumPy's array
+reconstruction allowed besides, which runs no code -- and converted on loading
+(torch 2.5 or later; with an older torch a format-2 checkpoint is refused: retrain
+it). A file of any other format, or without one, is refused with a one-line
+``ValueError`` that names the version that wrote it; there is no conversion of
+older formats.
 
 **Resuming** (:func:`check_resumable`): a run may continue from a checkpoint
 whose configuration equals its own up to the fields that cannot change the
@@ -35,7 +46,8 @@ from __future__ import annotations
 
 import json
 import os
-import random
+import pickle
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -45,11 +57,16 @@ import torch
 
 from depthnormal import __version__
 from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.rng import converted_rng_state
 
 #: Version of the layout of ``checkpoint.pt`` and ``config.json``; raised whenever a field
 #: is added, removed or changes meaning. (Checkpoints before it carried the string
-#: ``"depthnormal-train-1"``.)
-CHECKPOINT_FORMAT = 2
+#: ``"depthnormal-train-1"``.) 3: the generator states are tensors and plain values.
+CHECKPOINT_FORMAT = 3
+
+# Formats this version reads: format 2 differs only in the generator states (converted on loading),
+# and its config.json is the same.
+_READABLE_FORMATS = (2, 3)
 
 _HEADER = ("format", "depthnormal_version")
 
@@ -77,7 +94,7 @@ def _header() -> dict[str, Any]:
 
 def _check_format(path: Path, record: dict[str, Any]) -> None:
     written, version = record.get("format"), record.get("depthnormal_version")
-    if type(written) is int and written == CHECKPOINT_FORMAT:
+    if type(written) is int and written in _READABLE_FORMATS:
         return
     by = f"depthnormal {version}" if version else "an earlier depthnormal"
     what = f"checkpoint format {written}" if written is not None else "no checkpoint format"
@@ -86,39 +103,6 @@ def _check_format(path: Path, record: dict[str, Any]) -> None:
         f"{path} was written by {by} ({what}); this is depthnormal {__version__} "
         f"(format {CHECKPOINT_FORMAT}): retrain, or use {use} to evaluate it"
     )
-
-
-def capture_rng_state() -> dict[str, Any]:
-    """The states of torch's, NumPy's and Python's global generators.
-
-    Example:
-        >>> state = capture_rng_state()
-        >>> a = torch.rand(2)
-        >>> restore_rng_state(state)
-        >>> torch.equal(a, torch.rand(2))
-        True
-    """
-    # The legacy global NumPy generator is what third-party code may draw from; capture it.
-    return {
-        "torch": torch.get_rng_state(),
-        "numpy": np.random.get_state(),  # noqa: NPY002
-        "python": random.getstate(),
-    }
-
-
-def restore_rng_state(state: dict[str, Any]) -> None:
-    """Restore what :func:`capture_rng_state` captured.
-
-    Example:
-        >>> state = capture_rng_state()
-        >>> a = random.random()
-        >>> restore_rng_state(state)
-        >>> random.random() == a
-        True
-    """
-    torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])  # noqa: NPY002
-    random.setstate(state["python"])
 
 
 def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path:
@@ -155,7 +139,12 @@ def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path
 
 
 def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.device = "cpu") -> dict[str, Any]:
-    """Load a checkpoint written by :func:`save_checkpoint` of this :data:`CHECKPOINT_FORMAT`.
+    """Load a checkpoint written by :func:`save_checkpoint`, with ``torch.load(weights_only=True)``.
+
+    Loading runs no code: a file holding Python objects other than tensors and plain
+    values is refused. A format-2 checkpoint is returned in the current layout (its
+    ``"format"`` stays 2). Every problem is a one-line ``ValueError`` naming the file:
+    truncated, not a checkpoint, a bare ``state_dict``, another format.
 
     Args:
         path: the checkpoint file.
@@ -183,14 +172,95 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     if not p.is_file():
         raise FileNotFoundError(f"checkpoint not found: {p}")
     try:
-        # Our checkpoints hold NumPy RNG state and plain containers, not only tensors.
-        state = torch.load(p, map_location=map_location, weights_only=False)
+        with _numpy_arrays_allowed():
+            state = torch.load(p, map_location=map_location, weights_only=True)
     except Exception as err:
-        raise ValueError(f"{p} is not a readable checkpoint: {err}") from err
+        raise ValueError(_unreadable(p, err)) from None
     if not isinstance(state, dict):
-        raise ValueError(f"{p} is not a depthnormal checkpoint (got {type(state).__name__})")
+        raise ValueError(
+            f"{p} is not a depthnormal checkpoint (it holds a {type(state).__name__}, not a dict)"
+        )
+    if "format" not in state and state and all(isinstance(v, torch.Tensor) for v in state.values()):
+        first = next(iter(state))
+        raise ValueError(
+            f"{p} is a bare state_dict ({len(state)} tensors, {first!r} first), not a depthnormal "
+            "checkpoint: depthnormal train writes the step, both networks, the optimizer, the RNG "
+            "states and the configuration"
+        )
     _check_format(p, state)
+    if state["format"] == 2 and isinstance(state.get("rng"), dict):
+        state["rng"] = converted_rng_state(state["rng"])
     return state
+
+
+def _numpy_arrays_allowed() -> Any:
+    """Allow NumPy's array reconstruction during a ``weights_only`` load (a format-2 RNG state).
+
+    ``_reconstruct`` builds an empty array of an allowed class (only ``ndarray``), and
+    ``ndarray.__setstate__`` fills it from bytes (or, for object arrays, from values the
+    restricted unpickler already vetted): neither runs code.
+    """
+    import contextlib
+
+    safe_globals = getattr(torch.serialization, "safe_globals", None)
+    if safe_globals is None:  # torch < 2.5: format-2 files are refused (see _unreadable)
+        return contextlib.nullcontext()
+    core = getattr(np, "_core", None) or np.core
+    reconstruct = core.multiarray._reconstruct
+    allowed: list[Any] = [np.ndarray, np.dtype, type(np.dtype(np.uint32))]
+    for module in ("numpy.core.multiarray", "numpy._core.multiarray"):
+        allowed.append((reconstruct, f"{module}._reconstruct"))
+    return safe_globals(allowed)
+
+
+def _unreadable(p: Path, err: Exception) -> str:
+    """One line saying why ``torch.load(p, weights_only=True)`` failed."""
+    text = str(err)
+    found = re.search(r"GLOBAL ([\w.]+)", text)
+    if isinstance(err, pickle.UnpicklingError) and found:
+        name = found.group(1)
+        if name.startswith("numpy"):
+            return (
+                f"{p} holds NumPy arrays ({name}), as format-2 checkpoints do, which torch "
+                f"{torch.__version__} cannot read without allowing arbitrary code: retrain, or read it "
+                "with torch 2.5 or later"
+            )
+        return (
+            f"{p} holds Python objects other than tensors and plain values ({name}): not loaded, "
+            "since unpickling them could run code (a depthnormal checkpoint holds only tensors and "
+            "plain values)"
+        )
+    with open(p, "rb") as f:
+        head = f.read(4)
+    if not head:
+        return f"{p} is empty: not a checkpoint"
+    if head == b"PK\x03\x04":  # torch.save's zip archive, cut short or damaged
+        reason = text.splitlines()[0].split(". ")[0] if text else type(err).__name__
+        return f"{p} is truncated or damaged: {reason}"
+    return f"{p} is not a PyTorch checkpoint file ({type(err).__name__} while unpickling it)"
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str], name: str = "checkpoint.pt") -> list[Path]:
+    """Delete the temporary files that a killed :func:`save_checkpoint` of ``folder/name`` left behind.
+
+    Call it only where no other process is saving that checkpoint (the trainer does, at
+    the start of a run).
+
+    Returns:
+        The removed files.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     _ = (pathlib.Path(d) / ".checkpoint.pt.abc123.tmp").write_bytes(b"partial")
+        ...     [p.name for p in remove_stale_temporaries(d)]
+        ['.checkpoint.pt.abc123.tmp']
+    """
+    removed = []
+    for stale in sorted(Path(folder).glob(f".{name}.*.tmp")):
+        stale.unlink(missing_ok=True)
+        removed.append(stale)
+    return removed
 
 
 def save_config(path: str | os.PathLike[str], config: TrainConfig) -> Path:
@@ -209,7 +279,7 @@ def save_config(path: str | os.PathLike[str], config: TrainConfig) -> Path:
 
 
 def load_config(path: str | os.PathLike[str]) -> TrainConfig:
-    """Read a ``config.json`` written by :func:`save_config` of this :data:`CHECKPOINT_FORMAT`.
+    """Read a ``config.json`` written by :func:`save_config` (this :data:`CHECKPOINT_FORMAT` or 2).
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -233,7 +303,9 @@ def load_config(path: str | os.PathLike[str]) -> TrainConfig:
     except json.JSONDecodeError as err:
         raise ValueError(f"{p} is not JSON: {err}") from err
     if not isinstance(record, dict):
-        raise ValueError(f"{p} is not a depthnormal config.json (got {type(record).__name__})")
+        raise ValueError(
+            f"{p} is not a depthnormal config.json (it holds a JSON {type(record).__name__}, not an object)"
+        )
     _check_format(p, record)
     try:
         return TrainConfig.from_dict({k: v for k, v in record.items() if k not in _HEADER})

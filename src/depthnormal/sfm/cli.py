@@ -17,8 +17,12 @@ Subcommands (each registers a parser and the function that runs it):
   ``normals (T, 3, H, W)``, ``labels (T, 1, H, W)``, ``planar (T, 1, H, W)``,
   ``world_to_camera (T, 4, 4)``, ``intrinsics (3, 3)``, ``family`` and ``seed``.
 
-Bad options exit with status 2 and argparse's message; a bad configuration or a
-missing file stops with one line naming it (status 2), before any work.
+Bad options exit with status 2 and argparse's message; a bad configuration, a
+missing or malformed file, an unusable output folder or a missing optional package
+stops with one line naming it (status 2), before any work; a diverging run stops
+with one line naming the step and the loss term (status 1). ``depthnormal
+--version`` prints the version. Under ``torchrun`` only rank 0 prints, except
+errors.
 """
 
 from __future__ import annotations
@@ -31,25 +35,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
-    return value
+from depthnormal.sfm.argtypes import non_negative_int, positive_int
 
 
 def _add_render(subparsers: argparse._SubParsersAction) -> None:
@@ -61,18 +47,24 @@ def _add_render(subparsers: argparse._SubParsersAction) -> None:
         description="Render a synthetic sequence with exact depth, normals and poses.",
     )
     p.add_argument("--family", choices=FAMILIES, default="street", help="scene family (default: street)")
-    p.add_argument("--frames", type=_positive_int, default=6, help="number of frames (default: 6)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="scene seed (default: 0)")
-    p.add_argument("--height", type=_positive_int, default=128, help="image height (default: 128)")
-    p.add_argument("--width", type=_positive_int, default=416, help="image width (default: 416)")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument(
+        "--frames", type=positive_int, default=6, metavar="N", help="number of frames (default: 6)"
+    )
+    p.add_argument("--seed", type=non_negative_int, default=0, metavar="N", help="scene seed (default: 0)")
+    p.add_argument(
+        "--height", type=positive_int, default=128, metavar="N", help="image height (default: 128)"
+    )
+    p.add_argument("--width", type=positive_int, default=416, metavar="N", help="image width (default: 416)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
     p.set_defaults(run=_run_render)
 
 
 def _run_render(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.rundir import check_writable_folder
     from depthnormal.synthetic import render_sequence
     from depthnormal.viz import depth_to_rgb, make_panel, normals_to_rgb, save_png
 
+    check_writable_folder(args.out, "--out")  # before rendering (the PNG encoder needs no Pillow)
     seq = render_sequence(args.family, args.seed, args.frames, args.height, args.width)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -120,11 +112,14 @@ def build_parser() -> argparse.ArgumentParser:
         >>> build_parser().parse_args(["render", "--out", "x", "--frames", "2"]).frames
         2
     """
+    from depthnormal import __version__
+
     parser = argparse.ArgumentParser(
         prog="depthnormal",
         allow_abbrev=False,
         description="depthnormal: self-supervised depth and normals (Yang et al., AAAI 2018).",
     )
+    parser.add_argument("--version", action="version", version=f"depthnormal {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _registrars():
         add(subparsers)
@@ -149,14 +144,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         0
     """
     from depthnormal.sfm.commands import _report_error
+    from depthnormal.sfm.guard import TrainingDivergedError
+    from depthnormal.sfm.preflight import MissingDependencyError
 
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:
         return args.run(args)
-    except (ValueError, FileNotFoundError) as err:
-        # Bad configurations and missing data stop with one clear line, before training.
+    except (ValueError, FileNotFoundError, MissingDependencyError) as err:
+        # Bad configurations, bad files and missing packages stop with one clear line, before work.
         return _report_error(args.command, err)
+    except TrainingDivergedError as err:
+        return _report_error(args.command, f"training diverged: {err}", status=1)
 
 
 if __name__ == "__main__":  # pragma: no cover

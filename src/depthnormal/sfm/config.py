@@ -59,15 +59,15 @@ class TrainConfig:
     Attributes:
         data: ``"synthetic"`` (the built-in scenes) or ``"kitti"`` (SfMLearner's
             prepared format, see ``depthnormal prepare-kitti``).
-        data_dir: root of the prepared KITTI data (``data="kitti"``).
+        data_dir: root of the prepared KITTI data (``data="kitti"`` only).
         family: synthetic scene family: ``"street"``, ``"room"`` or ``"mixed"``
-            (both, alternating over the sequences).
+            (both, alternating over the sequences). Synthetic data only.
         train_sequences: synthetic sequences rendered for training.
-        val_sequences: held-out synthetic sequences used for validation.
+        val_sequences: held-out synthetic sequences used for validation (0: none).
         frames_per_sequence: frames per synthetic sequence.
         sequence_length: frames per snippet (odd, at least 3; the middle one is the target).
         frame_stride: frames between neighboring frames of a synthetic snippet
-            (see :class:`~depthnormal.synthetic.SyntheticSnippets`).
+            (see :class:`~depthnormal.synthetic.SyntheticSnippets`). Synthetic data only.
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
@@ -96,7 +96,7 @@ class TrainConfig:
         objective: the objective of stage 2; stage 1 uses it with
             ``depth_normal=False`` (:meth:`stage_objective`).
         out_dir: run directory.
-        log_every: progress-bar refresh and log flush interval (steps).
+        log_every: progress-bar refresh and log flush interval (steps, at least 1).
         val_every: validation interval (steps; 0 = only at the end).
         val_batches: batches per validation (0 = the whole validation set).
         preview_every: preview PNG interval (steps; 0 = only at the end).
@@ -104,8 +104,14 @@ class TrainConfig:
         num_workers: data-loading worker processes.
         device: ``"cpu"`` or ``"cuda"``.
 
+    The fields of ``SYNTHETIC_ONLY`` (``family``, ``train_sequences``,
+    ``val_sequences``, ``frames_per_sequence``, ``frame_stride``) apply only to the
+    synthetic scenes, ``data_dir`` only to KITTI: a configuration that sets one for
+    the other data is an error rather than an option silently ignored.
+
     Raises:
-        ValueError: naming the field, when a value is out of range.
+        ValueError: naming the field, when a value is out of range or does not apply
+            to the chosen data.
         TypeError: when ``objective`` is not an :class:`~depthnormal.losses.ObjectiveConfig`.
 
     Example:
@@ -160,6 +166,19 @@ class TrainConfig:
                 raise ValueError(f"{name} must be one of {choices}, got {getattr(self, name)!r}")
         if self.data == "kitti" and not self.data_dir:
             raise ValueError("data='kitti' needs data_dir (the root written by depthnormal prepare-kitti)")
+        if self.data == "synthetic" and self.data_dir is not None:
+            raise ValueError(
+                f"data_dir applies only to data='kitti' (got data_dir={self.data_dir!r} with the synthetic "
+                "scenes): set data='kitti' to train on it, or leave data_dir out"
+            )
+        if self.data != "synthetic":
+            changed = [n for n in SYNTHETIC_ONLY if getattr(self, n) != _FIELD_DEFAULTS[n]]
+            if changed:
+                raise ValueError(
+                    f"{', '.join(changed)} {'applies' if len(changed) == 1 else 'apply'} only to "
+                    f"data='synthetic', not data={self.data!r}: leave "
+                    f"{'it' if len(changed) == 1 else 'them'} at the default"
+                )
         check_image_size(self.height, self.width)
         check_sequence_length(self.sequence_length)
         for name in ("batch_size", "train_sequences", "frames_per_sequence", "frame_stride"):
@@ -173,8 +192,17 @@ class TrainConfig:
         for name in ("net_width", "learning_rate", "translation_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.warmup_steps < 0:
-            raise ValueError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+        for name in _NON_NEGATIVE:
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.log_every < 1:
+            raise ValueError(f"log_every must be >= 1, got {self.log_every}")
+        if not 0 <= self.beta1 < 1 or not 0 <= self.beta2 < 1:
+            raise ValueError(f"beta1 and beta2 must lie in [0, 1), got {self.beta1} and {self.beta2}")
+        if not self.adam_eps > 0:
+            raise ValueError(f"adam_eps must be positive, got {self.adam_eps}")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be positive or None, got {self.max_minutes}")
         if self.max_grad_norm is not None and not self.max_grad_norm > 0:
             raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
         if not isinstance(self.objective, ObjectiveConfig):
@@ -260,6 +288,23 @@ def _check_keys(what: str, values: dict[str, Any], cls: type) -> None:
     missing = [name for name in known if name not in values]
     if missing:
         raise ValueError(f"{what} options missing: {missing}")
+
+
+#: The fields that only the synthetic scenes use (an error with ``data="kitti"`` unless at their defaults).
+SYNTHETIC_ONLY = ("family", "train_sequences", "val_sequences", "frames_per_sequence", "frame_stride")
+
+# Counts and intervals that may be 0 but not negative.
+_NON_NEGATIVE = (
+    "val_sequences",
+    "warmup_steps",
+    "seed",
+    "val_every",
+    "val_batches",
+    "preview_every",
+    "checkpoint_every",
+    "num_workers",
+)
+_FIELD_DEFAULTS = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
 
 
 @functools.cache

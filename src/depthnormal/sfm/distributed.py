@@ -5,8 +5,10 @@ group is initialized (backend ``nccl`` where CUDA is available, ``gloo`` on the
 CPU), the networks are wrapped in
 :class:`~torch.nn.parallel.DistributedDataParallel`, which averages the gradients
 so that the replicas stay identical, and each process takes its own share of each
-step's snippets (:class:`~depthnormal.sfm.StepBatchSampler`). Rank 0 writes the
-logs, previews and checkpoints.
+step's snippets (:class:`~depthnormal.sfm.StepBatchSampler`). With
+``--device cuda`` each process takes the GPU of its ``LOCAL_RANK``. Rank 0 writes
+the logs, previews and checkpoints, and only rank 0 of the ``depthnormal``
+command prints (other ranks print only their errors, prefixed with their rank).
 """
 
 from __future__ import annotations
@@ -53,6 +55,30 @@ def unwrap(module: nn.Module) -> nn.Module:
         True
     """
     return module.module if isinstance(module, nn.parallel.DistributedDataParallel) else module
+
+
+def any_rank(flag: bool, world_size: int, device: torch.device | str = "cpu") -> bool:
+    """Whether ``flag`` is True on any process (a max-reduction; ``flag`` itself in a single process).
+
+    Example:
+        >>> any_rank(True, 1), any_rank(False, 1)
+        (True, False)
+    """
+    if world_size <= 1:
+        return flag
+    value = torch.tensor([1.0 if flag else 0.0], device=device)
+    dist.all_reduce(value, op=dist.ReduceOp.MAX)
+    return bool(value.item())
+
+
+def process_rank() -> int:
+    """This process's rank under ``torchrun`` (``RANK``), 0 otherwise; initializes nothing.
+
+    Example:
+        >>> process_rank()
+        0
+    """
+    return int(os.environ.get("RANK", "0")) if int(os.environ.get("WORLD_SIZE", "1")) > 1 else 0
 
 
 def barrier(world_size: int) -> None:

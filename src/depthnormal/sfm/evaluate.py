@@ -9,6 +9,21 @@ as the protocol of Eigen et al. does, then :func:`~depthnormal.metrics.depth_met
 applies median scaling, the depth cap and the crop, averaging per image. Normals
 are computed from the predicted depth with the paper's depth-to-normal layer and
 compared with the ground truth at the valid pixels (pooled).
+
+**The KITTI crops** (:data:`KITTI_CROPS`), named on the command line so that the
+names cannot be confused:
+
+* ``garg`` -- rows 0.4081-0.9919 and columns 0.0359-0.9641 of the image (rows
+  153-371 of 375): Garg et al. (2016)'s crop, which SfMLearner's evaluation uses
+  and monodepth2's ``eigen`` split uses too (monodepth2 calls it the Eigen crop).
+  This is what published Eigen-split tables mean, and the default of
+  ``depthnormal evaluate --data kitti-eigen``.
+* ``eigen-0.3324`` -- rows 0.3324-0.9135 (rows 124-342 of 375), the same columns:
+  the crop of Eigen et al. (2014) itself.
+* ``none`` -- every pixel.
+
+In the library they are :func:`~depthnormal.metrics.depth_metrics`'s ``crop="garg"``,
+``crop="eigen"`` and ``crop=None``.
 """
 
 from __future__ import annotations
@@ -27,6 +42,17 @@ from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
 from depthnormal.sfm.models import disparity_to_depth
+
+#: The KITTI evaluation crops by their command-line names (see the module notes), as
+#: :func:`~depthnormal.metrics.depth_metrics` names them.
+KITTI_CROPS: dict[str, Crop | None] = {"garg": "garg", "eigen-0.3324": "eigen", "none": None}
+
+#: One line on each of :data:`KITTI_CROPS`.
+KITTI_CROP_HELP: dict[str, str] = {
+    "garg": "rows 153-371 of 375 (Garg et al. 2016; SfMLearner's evaluation and monodepth2's 'eigen' split)",
+    "eigen-0.3324": "rows 124-342 of 375 (Eigen et al. 2014's own crop)",
+    "none": "every pixel",
+}
 
 #: A depth predictor: ``(images (B, 3, H, W), batch) -> depth (B, 1, h, w)`` at any size.
 Predictor = Callable[[Tensor, dict[str, Tensor]], Tensor]

@@ -3,14 +3,18 @@
 ``train.csv`` has one row per step: ``step, stage, total``, each weighted term
 of :data:`~depthnormal.losses.TERMS`, and the seconds since the loop started;
 ``val.csv`` one row per validation with the metrics of
-:func:`~depthnormal.sfm.evaluate_dataset`. A resumed run appends to both. With
-``tensorboard`` installed, the same scalars go to ``tensorboard/`` as
+:func:`~depthnormal.sfm.evaluate_dataset`. A resumed run appends to both, after
+dropping the rows past the checkpoint's step (logged by the interrupted run after
+its last checkpoint, and logged again now) and any row a kill cut short, so each
+step appears once; TensorBoard events past that step are purged the same way.
+With ``tensorboard`` installed, the same scalars go to ``tensorboard/`` as
 ``loss/<term>`` and ``val/<metric>``. Only rank 0 logs.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +31,8 @@ class RunLogger:
         enabled: False on ranks other than 0: every method does nothing.
         resume: append to the logs of a resumed run instead of starting them afresh.
         flush_every: flush ``train.csv`` every this many steps, so a running log can be watched.
+        start_step: the step a resumed run starts from: rows of later steps are dropped first
+            (None: none are).
 
     Example:
         >>> import tempfile, pathlib, torch
@@ -39,13 +45,18 @@ class RunLogger:
         1,1,2.5,0.5,0.5,0.5,0.5,0.5,0.100
     """
 
-    def __init__(self, out: Path, enabled: bool, resume: bool, flush_every: int = 25) -> None:
+    def __init__(
+        self, out: Path, enabled: bool, resume: bool, flush_every: int = 25, start_step: int | None = None
+    ) -> None:
         self.enabled = enabled
         self.flush_every = max(1, flush_every)
         self._tb = None
         if not enabled:
             return
         mode = "a" if resume else "w"
+        if resume and start_step is not None:
+            for name in ("train.csv", "val.csv"):
+                _drop_rows_after(out / name, start_step)
         self._train_file = open(out / "train.csv", mode, newline="")  # noqa: SIM115
         self._train = csv.writer(self._train_file)
         if not resume or self._train_file.tell() == 0:
@@ -55,7 +66,8 @@ class RunLogger:
         try:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(str(out / "tensorboard"))
+            purge = {"purge_step": start_step + 1} if resume and start_step is not None else {}
+            self._tb = SummaryWriter(str(out / "tensorboard"), **purge)
         except ImportError:
             self._tb = None
 
@@ -89,12 +101,39 @@ class RunLogger:
             for name, value in metrics.items():
                 self._tb.add_scalar(f"val/{name}", value, step)
 
+    def sync(self) -> None:
+        """Write ``train.csv`` through to the disk (before a checkpoint, so a kill loses no logged step)."""
+        if self.enabled:
+            self._train_file.flush()
+            os.fsync(self._train_file.fileno())
+
     def close(self) -> None:
         """Close the files."""
         if self.enabled:
             self._train_file.close()
             if self._tb is not None:
                 self._tb.close()
+
+
+def _drop_rows_after(path: Path, step: int) -> None:
+    """Keep the header and the complete rows of steps up to ``step`` in a log (rewritten atomically)."""
+    if not path.is_file():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    if not lines:
+        return
+    width = len(next(csv.reader([lines[0]])))
+    kept = [lines[0]]
+    for line in lines[1:]:
+        row = next(csv.reader([line]), [])
+        # A row cut short by a kill has no newline (or too few fields); later steps come again.
+        if line.endswith("\n") and len(row) == width and row[0].isdigit() and int(row[0]) <= step:
+            kept.append(line)
+    if len(kept) == len(lines):
+        return
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(kept))
+    os.replace(tmp, path)
 
 
 def progress_bar(total: int, start: int, enabled: bool) -> Any:

@@ -14,6 +14,21 @@ A run directory receives ``config.json``, ``train.csv`` and ``val.csv``
 (:mod:`~depthnormal.sfm.checkpoint`: models, optimizer, step, RNG states and
 configuration, written atomically).
 
+**Before any work** :func:`train` checks everything it can: the device, the
+checkpoint to resume (:mod:`~depthnormal.sfm.restore`) and whether it may continue
+as this configuration, the run directory (:mod:`~depthnormal.sfm.rundir`: a folder
+that already holds a run is not overwritten without ``overwrite=True``), and the
+data. Only then does it write ``config.json``, so a run refused for any of these
+reasons leaves the run directory as it was.
+
+**The divergence guard.** Every step checks that each loss term is finite (before
+the backward pass) and that the gradients of both networks are (before the
+update), and the weights are checked before each validation, preview and
+checkpoint; the first failure stops the run with a
+:class:`TrainingDivergedError` that names the step (as ``train.csv`` counts them)
+and the term or network, and the last checkpoint written, which holds finite
+weights, is kept.
+
 **Exact resumption.** The batch of every step is a pure function of the seed and
 the step (:class:`~depthnormal.sfm.StepBatchSampler`), the learning rate a
 function of the step, and a checkpoint holds every other state, so on the CPU a
@@ -39,33 +54,26 @@ from torch.utils.data import DataLoader, Dataset
 from depthnormal._checks import disable_checks
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
-from depthnormal.sfm.checkpoint import (
-    capture_rng_state,
-    check_resumable,
-    load_checkpoint,
-    restore_rng_state,
-    save_checkpoint,
-    save_config,
-)
+from depthnormal.sfm.checkpoint import remove_stale_temporaries, save_checkpoint, save_config
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.build import build_datasets
 from depthnormal.sfm.distributed import barrier, rank_and_world_size, unwrap, wrap
 from depthnormal.sfm.evaluate import evaluate_dataset
+from depthnormal.sfm.guard import (
+    FiniteOutputs,
+    TrainingDivergedError,
+    check_gradients,
+    check_loss,
+    check_outputs,
+    check_weights,
+)
 from depthnormal.sfm.models import DispNet, PoseExpNet, disparity_to_depth
+from depthnormal.sfm.preflight import require_pillow, resumable_checkpoint, run_device
 from depthnormal.sfm.preview import training_preview
+from depthnormal.sfm.rng import capture_rng_state, restore_rng_state
+from depthnormal.sfm.rundir import check_run_dir, clear_run, same_run
 from depthnormal.sfm.runlog import RunLogger, progress_bar
 from depthnormal.sfm.sampler import StepBatchSampler
-
-
-class TrainingDivergedError(RuntimeError):
-    """A loss term became NaN or infinite; the message names the step and the term.
-
-    Example:
-        >>> raise TrainingDivergedError("step 3: loss term 'smoothness' is nan; stopping")
-        Traceback (most recent call last):
-        ...
-        depthnormal.sfm.trainer.TrainingDivergedError: step 3: loss term 'smoothness' is nan; stopping
-    """
 
 
 @dataclass
@@ -189,12 +197,6 @@ def _collate(items: Sequence[dict[str, Tensor]]) -> dict[str, Tensor]:
     }
 
 
-def _check_finite(step: int, total: Tensor, terms: dict[str, Tensor]) -> None:
-    for name, value in (*terms.items(), ("total", total)):
-        if not bool(torch.isfinite(value)):
-            raise TrainingDivergedError(f"step {step}: loss term {name!r} is {value.item()}; stopping")
-
-
 def _validate(
     disp_net: nn.Module, val_set: Dataset, config: TrainConfig, device: torch.device
 ) -> dict[str, float]:
@@ -233,6 +235,7 @@ def train(
     resume: str | os.PathLike[str] | None = None,
     progress: bool = True,
     datasets: tuple[Dataset, Dataset | None] | None = None,
+    overwrite: bool = False,
 ) -> TrainResult:
     """Run (or resume) the two-stage training described by ``config``.
 
@@ -250,13 +253,18 @@ def train(
             :class:`~depthnormal.synthetic.SyntheticSnippets` items, validation items
             the keys of :class:`~depthnormal.synthetic.SyntheticEvaluation` items;
             ``val_set`` may be None.
+        overwrite: replace the run that ``out_dir`` holds (its run files are deleted
+            first). Without it a folder that holds a run is refused, unless ``resume``
+            is that run's own checkpoint.
 
     Returns:
         A :class:`TrainResult`.
 
     Raises:
-        TrainingDivergedError: when a loss term becomes NaN or infinite.
-        ValueError: on an empty dataset, or a checkpoint of another format or configuration.
+        TrainingDivergedError: when a loss term, a gradient or the weights become NaN or infinite.
+        ValueError: before any work, naming the problem: a device that is not available,
+            an unusable ``out_dir`` or one that holds another run, a checkpoint that is
+            damaged or of another format or configuration, an empty dataset.
 
     Example:
         >>> import dataclasses, tempfile
@@ -272,37 +280,20 @@ def train(
         >>> result.steps, len(result.losses)
         (2, 2)
     """
+    # Everything that can refuse the run is checked first: a refused run writes nothing.
     rank, world = rank_and_world_size()
-    device = torch.device(config.device)
-    state = None
-    if resume is not None:  # a checkpoint that cannot continue stops the run before any work
-        state = load_checkpoint(resume, map_location=device)
-        check_resumable(TrainConfig.from_dict(state["config"]), config, int(state["step"]))
+    device = run_device(config, world)
+    if config.data == "kitti" and datasets is None:
+        require_pillow("reading KITTI images")
+    restored = resumable_checkpoint(resume, config, device)
     out = Path(config.out_dir)
-    if rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        save_config(out / "config.json", config)
+    check_run_dir(out, resume=Path(resume) if resume is not None else None, overwrite=overwrite)
+    own_run = resume is not None and same_run(out, Path(resume))
 
     train_set, val_set = build_datasets(config) if datasets is None else datasets
     if len(train_set) == 0:  # type: ignore[arg-type]
         raise ValueError("the training set is empty")
-    disp_net, pose_net = build_models(config)
-    disp_net.to(device)
-    pose_net.to(device)
-    params = [*disp_net.parameters(), *pose_net.parameters()]
-    optimizer = torch.optim.Adam(
-        params, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
-    )
-    step = 0
-    if state is not None:
-        step = int(state["step"])
-        disp_net.load_state_dict(state["disp_net"])
-        pose_net.load_state_dict(state["pose_net"])
-        optimizer.load_state_dict(state["optimizer"])
-        restore_rng_state(state["rng"])
-    disp_net, pose_net = wrap(disp_net, world), wrap(pose_net, world)
-    objectives = {s: DepthNormalLoss(config.stage_objective(s)) for s in (1, 2)}
-
+    step = restored.step if restored is not None else 0
     sampler = StepBatchSampler(
         len(train_set),  # type: ignore[arg-type]
         config.batch_size,
@@ -312,56 +303,106 @@ def train(
         rank=rank,
         world_size=world,
     )
+    disp_net, pose_net = build_models(config)
+    disp_net.to(device)
+    pose_net.to(device)
+    params = [*disp_net.parameters(), *pose_net.parameters()]
+    optimizer = torch.optim.Adam(
+        params, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
+    )
+    if restored is not None:
+        disp_net.load_state_dict(restored.disp_net)
+        pose_net.load_state_dict(restored.pose_net)  # type: ignore[arg-type]
+        try:
+            optimizer.load_state_dict(restored.optimizer)  # type: ignore[arg-type]
+        except (ValueError, KeyError, TypeError) as err:
+            raise ValueError(f"{resume}: its optimizer state does not fit: {err}") from None
+        restore_rng_state(restored.rng)  # type: ignore[arg-type]
+
+    # From here on the run directory is written (once every process has passed its checks).
+    barrier(world)
+    if rank == 0:
+        if overwrite and not own_run:
+            clear_run(out)
+        out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(out)
+        save_config(out / "config.json", config)
+    disp_net, pose_net = wrap(disp_net, world), wrap(pose_net, world)
+    nets = {"disp_net": disp_net, "pose_net": pose_net}
+    objectives = {s: DepthNormalLoss(config.stage_objective(s)) for s in (1, 2)}
     loader = DataLoader(train_set, batch_sampler=sampler, num_workers=config.num_workers, collate_fn=_collate)
-    logger = RunLogger(out, enabled=rank == 0, resume=resume is not None, flush_every=config.log_every)
+    logger = RunLogger(
+        out, enabled=rank == 0, resume=resume is not None, flush_every=config.log_every, start_step=step
+    )
     bar = progress_bar(config.total_steps, step, enabled=progress and rank == 0)
     losses: list[float] = []
     validation: dict[str, float] = {}
     stopped_early = False
+    kept = step if own_run else None  # the step of the checkpoint in out_dir
     started = time.perf_counter()
-    for indices_batch in loader:
-        batch = {k: v.to(device) for k, v in indices_batch.items()}
-        stage = 1 if step < config.stage1_steps else 2
-        disp_net.train()
-        pose_net.train()
-        total, terms, predictions = training_step(
-            disp_net, pose_net, objectives[stage], batch, normalize_depth=config.normalize_depth
+    try:
+        for indices_batch in loader:
+            batch = {k: v.to(device) for k, v in indices_batch.items()}
+            stage = 1 if step < config.stage1_steps else 2
+            disp_net.train()
+            pose_net.train()
+            total, terms, predictions = training_step(
+                disp_net, pose_net, objectives[stage], batch, normalize_depth=config.normalize_depth
+            )
+            check_loss(step + 1, stage, total, terms, world)
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            check_gradients(step + 1, stage, nets)
+            if config.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
+            for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
+                group["lr"] = learning_rate_at(config, step)
+            optimizer.step()
+            step += 1
+            losses.append(total.item())
+            logger.log_step(step, stage, total, terms, time.perf_counter() - started)
+            if bar is not None:
+                bar.update(1)
+                if step % config.log_every == 0:
+                    bar.set_postfix(stage=stage, loss=f"{total.item():.4f}")
+            finished = step == config.total_steps
+            over_budget = (
+                config.max_minutes is not None and (time.perf_counter() - started) > 60 * config.max_minutes
+            )
+            end = finished or over_budget
+            validate = val_set is not None and ((config.val_every and step % config.val_every == 0) or end)
+            preview = (config.preview_every and step % config.preview_every == 0) or end
+            save = (config.checkpoint_every and step % config.checkpoint_every == 0) or end
+            if validate or preview or save:  # nothing may see weights the update made non-finite
+                check_weights(step, stage, nets)
+            if rank == 0:
+                if validate:
+                    guarded = FiniteOutputs(unwrap(disp_net), step, stage)
+                    validation = _validate(guarded, val_set, config, device)  # type: ignore[arg-type]
+                    logger.log_validation(step, validation)
+                if preview:
+                    training_preview(out / f"preview_{step:06d}.png", batch, predictions)
+                if save:
+                    check_outputs(step, stage, unwrap(disp_net), unwrap(pose_net), batch)
+                    logger.sync()  # every step up to the checkpoint is on disk before it
+                    _save(out / "checkpoint.pt", unwrap(disp_net), unwrap(pose_net), optimizer, step, config)
+            if save:
+                kept = step
+            if over_budget and not finished:
+                stopped_early = True
+                break
+    except TrainingDivergedError as err:
+        where = out / "checkpoint.pt"
+        note = (
+            f"the last checkpoint, {where} (step {kept}), is kept"
+            if kept is not None
+            else "no checkpoint was written"
         )
-        _check_finite(step, total, terms)
-        optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        if config.max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
-        for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
-            group["lr"] = learning_rate_at(config, step)
-        optimizer.step()
-        step += 1
-        losses.append(total.item())
-        logger.log_step(step, stage, total, terms, time.perf_counter() - started)
+        raise TrainingDivergedError(f"{err}; stopping: {note}") from None
+    finally:
         if bar is not None:
-            bar.update(1)
-            if step % config.log_every == 0:
-                bar.set_postfix(stage=stage, loss=f"{total.item():.4f}")
-        finished = step == config.total_steps
-        over_budget = (
-            config.max_minutes is not None and (time.perf_counter() - started) > 60 * config.max_minutes
-        )
-        if rank == 0:
-            if val_set is not None and (
-                (config.val_every and step % config.val_every == 0) or finished or over_budget
-            ):
-                validation = _validate(unwrap(disp_net), val_set, config, device)
-                logger.log_validation(step, validation)
-            if (config.preview_every and step % config.preview_every == 0) or finished or over_budget:
-                training_preview(out / f"preview_{step:06d}.png", batch, predictions)
-            if (config.checkpoint_every and step % config.checkpoint_every == 0) or finished or over_budget:
-                _save(out / "checkpoint.pt", unwrap(disp_net), unwrap(pose_net), optimizer, step, config)
-        if over_budget and not finished:
-            stopped_early = True
-            break
-    if bar is not None:
-        bar.close()
-    logger.close()
+            bar.close()
+        logger.close()
     barrier(world)
     return TrainResult(
         steps=step,

@@ -1,0 +1,192 @@
+"""The ``evaluate`` subcommand of ``depthnormal``: depth and normal metrics of a checkpoint.
+
+Options that do not apply to ``--data`` are errors (``--scenes`` on KITTI, ``--crop``
+or ``--data-dir`` on the synthetic scenes, ``--file-list`` off the Eigen split). On
+KITTI the crop is named unambiguously (:data:`~depthnormal.sfm.evaluate.KITTI_CROPS`):
+``garg`` by default on ``kitti-eigen``, as published Eigen-split tables use it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import typing
+from pathlib import Path
+from typing import Any, Literal
+
+from depthnormal.sfm.argtypes import depth_meters, positive_int
+from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.evaluate import KITTI_CROP_HELP, KITTI_CROPS
+from depthnormal.sfm.preflight import require_pillow
+
+#: The evaluation sets of ``depthnormal evaluate``.
+EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val"]
+
+_SCENES = 16
+
+
+def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``evaluate`` with the subparsers of ``depthnormal``."""
+    crops = "; ".join(f"{name}: {text}" for name, text in KITTI_CROP_HELP.items())
+    p = subparsers.add_parser(
+        "evaluate",
+        allow_abbrev=False,
+        help="depth and normal metrics of a checkpoint",
+        description=(
+            "Evaluate a checkpoint's depth network: KITTI-protocol depth metrics (median scaling, "
+            "depth cap, and on KITTI Eigen the Garg crop) and normal metrics, with a constant-depth "
+            "baseline. Writes metrics.json and metrics.md."
+        ),
+    )
+    p.add_argument("checkpoint", type=Path, metavar="CHECKPOINT", help="a checkpoint.pt of depthnormal train")
+    p.add_argument(
+        "--data",
+        choices=typing.get_args(EvaluationData),
+        default="synthetic",
+        help="held-out synthetic scenes, the KITTI Eigen test split (kitti-eigen: --data-dir, --file-list) "
+        "or the validation snippets of a prepared KITTI root (kitti-val: --data-dir) (default: synthetic)",
+    )
+    p.add_argument(
+        "--data-dir",
+        type=Path,
+        metavar="DIR",
+        help="KITTI raw root (kitti-eigen) or prepared root (kitti-val)",
+    )
+    p.add_argument(
+        "--file-list",
+        type=Path,
+        metavar="FILE",
+        help="the Eigen test file list, test_files_eigen.txt (kitti-eigen)",
+    )
+    p.add_argument(
+        "--crop",
+        choices=tuple(KITTI_CROPS),
+        help=f"the evaluation crop on KITTI (default: garg on kitti-eigen, none on kitti-val). {crops}. "
+        "monodepth2 calls the garg crop its 'eigen' split",
+    )
+    p.add_argument(
+        "--min-depth",
+        type=depth_meters,
+        default=1e-3,
+        metavar="M",
+        help="ignore ground truth at or below (default: 0.001)",
+    )
+    p.add_argument(
+        "--max-depth",
+        type=depth_meters,
+        default=80.0,
+        metavar="M",
+        help="the depth cap in meters (default: 80)",
+    )
+    p.add_argument(
+        "--scenes",
+        type=positive_int,
+        metavar="N",
+        help=f"held-out synthetic scenes (synthetic; default: {_SCENES})",
+    )
+    p.add_argument("--no-baseline", action="store_true", help="skip the constant-depth baseline row")
+    p.add_argument(
+        "--batch-size", type=positive_int, default=4, metavar="N", help="images per batch (default: 4)"
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="where eval_<data>/ goes (default: the checkpoint's folder)"
+    )
+    p.set_defaults(run=_run_evaluate)
+
+
+def _check_evaluate_options(args: argparse.Namespace) -> None:
+    """``ValueError`` for an option that does not apply to ``--data``, or a missing one."""
+    data = args.data
+    wrong = []
+    if args.scenes is not None and data != "synthetic":
+        wrong.append(("--scenes", "--data synthetic"))
+    if args.crop is not None and data == "synthetic":
+        wrong.append(("--crop", "--data kitti-eigen and kitti-val"))
+    if args.data_dir is not None and data == "synthetic":
+        wrong.append(("--data-dir", "--data kitti-eigen and kitti-val"))
+    if args.file_list is not None and data != "kitti-eigen":
+        wrong.append(("--file-list", "--data kitti-eigen"))
+    if wrong:
+        option, applies = wrong[0]
+        raise ValueError(f"{option} applies only to {applies}, not --data {data}")
+    if data == "kitti-eigen" and (args.data_dir is None or args.file_list is None):
+        raise ValueError("--data kitti-eigen needs --data-dir (KITTI raw root) and --file-list")
+    if data == "kitti-val" and args.data_dir is None:
+        raise ValueError("--data kitti-val needs --data-dir (the prepared root)")
+    if not args.min_depth < args.max_depth:
+        raise ValueError(f"--min-depth must be below --max-depth, got {args.min_depth} and {args.max_depth}")
+
+
+def _run_evaluate(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.data import KittiEigenTest, KittiPreparedEvaluation
+    from depthnormal.sfm.evaluate import (
+        constant_predictor,
+        evaluate_dataset,
+        evaluate_predictor,
+        metrics_table,
+        write_results,
+    )
+    from depthnormal.sfm.models import DispNet
+    from depthnormal.sfm.restore import read_run_checkpoint
+    from depthnormal.sfm.rundir import check_writable_folder
+
+    _check_evaluate_options(args)
+    if args.data != "synthetic":
+        require_pillow(f"evaluating on --data {args.data}")
+    restored = read_run_checkpoint(args.checkpoint, resume=False)
+    out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
+    check_writable_folder(out, "--out")
+    config = restored.config
+    disp_net = DispNet(width=config.net_width)
+    disp_net.load_state_dict(restored.disp_net)
+    disp_net.eval()
+    size = (config.height, config.width)
+    options: dict[str, Any] = {
+        "batch_size": args.batch_size,
+        "min_depth": args.min_depth,
+        "max_depth": args.max_depth,
+    }
+    info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": restored.step, "data": args.data}
+    info.update(min_depth=args.min_depth, max_depth=args.max_depth)
+    if args.data == "synthetic":
+        from depthnormal.synthetic import SyntheticEvaluation
+
+        scenes = args.scenes or _SCENES
+        dataset = SyntheticEvaluation(scenes, 1, *size, families=config.families, base_seed=config.seed)
+        info.update(scenes=scenes, family=config.family, size=f"{size[0]}x{size[1]}")
+    else:
+        crop = args.crop or ("garg" if args.data == "kitti-eigen" else "none")
+        if args.data == "kitti-eigen":
+            dataset = KittiEigenTest(args.data_dir, args.file_list)
+        else:
+            dataset = KittiPreparedEvaluation(args.data_dir, "val", config.sequence_length)
+        options.update(crop=KITTI_CROPS[crop], input_size=size)
+        info.update(crop=f"{crop}: {KITTI_CROP_HELP[crop]}")
+    rows = {"model": evaluate_dataset(disp_net, dataset, **options)}
+    if not args.no_baseline:
+        options.pop("input_size", None)
+        if args.data == "synthetic" and config.data == "synthetic":
+            mean = _train_mean_depth(config)
+            info["train_mean_depth"] = round(mean, 4)
+            rows["constant (train-set mean)"] = evaluate_predictor(
+                constant_predictor(mean), dataset, **options
+            )
+        else:  # no training-set ground truth to average; under median scaling any constant scores the same
+            info["baseline"] = "one constant depth, median-scaled (every constant scores the same)"
+            rows["constant (median-scaled)"] = evaluate_predictor(constant_predictor(1.0), dataset, **options)
+    json_path, md_path = write_results(out, rows, info)
+    print(metrics_table(rows))
+    print(f"wrote {json_path} and {md_path}")
+    return 0
+
+
+def _train_mean_depth(config: TrainConfig) -> float:
+    """Mean ground-truth depth of the run's synthetic training frames."""
+    from depthnormal.sfm.data import build_datasets
+
+    train_set, _ = build_datasets(dataclasses.replace(config, val_sequences=0))
+    total, count = 0.0, 0
+    for seq in train_set.sequences:  # type: ignore[attr-defined]
+        total += float(seq.depth.double().sum())
+        count += seq.depth.numel()
+    return total / count

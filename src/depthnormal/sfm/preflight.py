@@ -1,0 +1,66 @@
+"""What a run checks before any work: the device, Pillow where images are read, the checkpoint to resume."""
+
+from __future__ import annotations
+
+import os
+
+import torch
+
+from depthnormal.sfm.checkpoint import check_resumable
+from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.restore import RunCheckpoint, read_run_checkpoint
+
+
+def run_device(config: TrainConfig, world_size: int) -> torch.device:
+    """The run's device; ``ValueError`` before any work when it is not available."""
+    if config.device == "cpu":
+        return torch.device("cpu")
+    if not torch.cuda.is_available():
+        why = "this torch is built without CUDA" if torch.version.cuda is None else "no CUDA GPU is visible"
+        raise ValueError(
+            f"device 'cuda' was asked for, but {why} (torch {torch.__version__}): use --device cpu"
+        )
+    if world_size > 1:  # one GPU per process under torchrun
+        index = int(os.environ.get("LOCAL_RANK", "0"))
+        torch.cuda.set_device(index)
+        return torch.device("cuda", index)
+    return torch.device("cuda")
+
+
+class MissingDependencyError(ImportError):
+    """An optional package that a command needs is not installed; the message says what to install.
+
+    Example:
+        >>> str(MissingDependencyError("x needs Pillow"))
+        'x needs Pillow'
+    """
+
+
+def require_pillow(purpose: str) -> None:
+    """Raise :class:`MissingDependencyError` saying what to install when Pillow is missing.
+
+    Example:
+        >>> require_pillow("reading KITTI images")  # Pillow is installed here
+    """
+    try:
+        import PIL.Image  # noqa: F401
+    except ImportError:
+        raise MissingDependencyError(
+            f"{purpose} needs Pillow, which is not installed: pip install 'depthnormal[sfm]'"
+        ) from None
+
+
+def resumable_checkpoint(
+    resume: str | os.PathLike[str] | None, config: TrainConfig, device: torch.device
+) -> RunCheckpoint | None:
+    """The checked checkpoint to resume from, or None; ``ValueError`` unless it can continue as ``config``."""
+    if resume is None:
+        return None
+    restored = read_run_checkpoint(resume, resume=True, map_location=device)
+    check_resumable(restored.config, config, restored.step)
+    if restored.step >= config.total_steps:
+        raise ValueError(
+            f"{resume} is at step {restored.step}, which this schedule ({config.stage1_steps} + "
+            f"{config.stage2_steps} steps) has already reached: raise --stage2-steps to train further"
+        )
+    return restored
