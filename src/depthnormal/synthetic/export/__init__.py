@@ -1,4 +1,4 @@
-r"""Write rendered synthetic video in KITTI's and SfMLearner's file formats.
+r"""Write rendered synthetic video in KITTI's and SfMLearner's file formats, or as a frames folder.
 
 A :class:`~depthnormal.synthetic.SyntheticSequence` carries exact depth, poses and
 intrinsics; written in the formats that monocular-depth codebases read, it trains and
@@ -16,6 +16,13 @@ Pillow (``pip install 'depthnormal[sfm]'``).
 A snippet of ``L`` frames (odd) is named after its middle (target) frame and holds the
 frames ``t - L//2 .. t + L//2`` from left to right. Whole sequences go either to
 ``train.txt`` or ``val.txt`` (the last ones are validation), so the lists are disjoint.
+
+**A frames folder** (:func:`write_frames`), what a phone video becomes once its frames
+are extracted, read by ``depthnormal train --data frames``::
+
+    <root>/frames/000000.png ..., <root>/frames/calibration.txt   (fx fy cx cy)
+    <root>/depth/000000.npy ...      ground-truth depth in metres (optional)
+    <root>/depth_png/000000.png ...  the same as 16-bit PNG, depth = value / depth_scale (optional)
 
 **KITTI raw** (:func:`write_kitti_raw`), one date folder with one drive per sequence::
 
@@ -42,8 +49,17 @@ Example:
     (['street_0000000 000001'], (0, 1, 2))
 """
 
+from depthnormal.synthetic.export.frames import FramesExport, write_frames
 from depthnormal.synthetic.export.kitti_raw import KittiDrive, write_kitti_raw
 from depthnormal.synthetic.export.oxts import OXTS_FIELDS
 from depthnormal.synthetic.export.sfmlearner import sfmlearner_folder, write_sfmlearner
 
-__all__ = ["OXTS_FIELDS", "KittiDrive", "sfmlearner_folder", "write_kitti_raw", "write_sfmlearner"]
+__all__ = [
+    "OXTS_FIELDS",
+    "FramesExport",
+    "KittiDrive",
+    "sfmlearner_folder",
+    "write_frames",
+    "write_kitti_raw",
+    "write_sfmlearner",
+]
