@@ -117,9 +117,9 @@ def run_family_seed(
             shared = dataclasses.replace(
                 config, stage2_steps=0, out_dir=str(out / family / f"seed{seed}" / f"stage1_{len(stage1)}")
             )
-            stage1[key] = train(shared, progress=False, datasets=data).checkpoint  # type: ignore[assignment]
+            stage1[key] = train(shared, progress=False, datasets=data, overwrite=True).checkpoint  # type: ignore[assignment]
         first = Path(stage1[key]).parent
-        result = train(config, resume=stage1[key], progress=False, datasets=data)
+        result = train(config, resume=stage1[key], progress=False, datasets=data, overwrite=True)
         result.disp_net.eval()
         metrics = evaluate_dataset(result.disp_net, test_set)
         curve = _read_curve(first / "val.csv") + _read_curve(Path(config.out_dir) / "val.csv")

@@ -5,6 +5,7 @@ Every bad checkpoint gets one line naming the file and the problem under both
 code, and a refused resume leaves its run directory untouched.
 """
 
+import json
 import pickle
 import random
 
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from depthnormal.sfm import CHECKPOINT_FORMAT, DispNet, load_checkpoint, save_checkpoint, train
+from depthnormal.sfm import CHECKPOINT_FORMAT, DispNet, load_checkpoint, load_config, save_checkpoint, train
 from depthnormal.sfm.cli import main
 from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.sfm.rng import rng_state_tuples
@@ -207,6 +208,19 @@ def test_a_format_2_checkpoint_is_read_safely_and_resumes_exactly(state, stage1_
     b = train(tiny(tmp_path / "b"), resume=stage1_run.checkpoint, progress=False)
     assert a.losses == b.losses
     assert main(["evaluate", str(old), "--scenes", "1", "--no-baseline"]) == 0
+
+
+def test_a_format_2_run_keeps_its_smoothness_without_mixed_terms(state, tmp_path):
+    # Format 2 predates ObjectiveConfig.smoothness_mixed: such runs trained without the mixed terms.
+    old_state = format2(state)
+    old_state["config"] = {**state["config"], "objective": dict(state["config"]["objective"])}
+    del old_state["config"]["objective"]["smoothness_mixed"]
+    old = tmp_path / "format2.pt"
+    torch.save(old_state, old)
+    assert read_run_checkpoint(old, resume=False).config.objective.smoothness_mixed is False
+    record = dict(old_state["config"])
+    (tmp_path / "config.json").write_text(json.dumps({"format": 2, "depthnormal_version": "0.1.0", **record}))
+    assert load_config(tmp_path / "config.json").objective.smoothness_mixed is False
 
 
 def test_without_torch_safe_globals_a_format_2_checkpoint_is_refused(

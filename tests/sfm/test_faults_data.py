@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from torch.utils.data import DataLoader
 
 from depthnormal.formats import DataFileError
@@ -695,6 +696,11 @@ def test_an_evaluation_of_mixed_image_sizes_batches_each_size_apart(raw):
     assert shapes == [(2, 3, 32, 104), (1, 3, 32, 104), (2, 3, 16, 52)]
     with pytest.raises(RuntimeError, match="stack expects each tensor to be equal size"):
         list(DataLoader(test_set, batch_size=2))  # what plain batches of mixed sizes do
+    # The evaluation batches by size: a predictor of constant depth scores every image.
+    from depthnormal.sfm.evaluate import evaluate_predictor
+
+    metrics = evaluate_predictor(lambda images, batch: torch.ones_like(images[:, :1]), test_set, batch_size=2)
+    assert metrics["images"] == 5
 
 
 def test_a_strip_that_is_not_whole_frames_is_named(prepared, checkpoint, tmp_path, capsys):

@@ -190,7 +190,21 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     _check_format(p, state)
     if state["format"] == 2 and isinstance(state.get("rng"), dict):
         state["rng"] = converted_rng_state(state["rng"])
+    if state["format"] == 2 and isinstance(state.get("config"), dict):
+        state["config"] = _format2_config(state["config"])
     return state
+
+
+def _format2_config(values: dict[str, Any]) -> dict[str, Any]:
+    """A format-2 configuration in the current layout, with the behavior it was trained with.
+
+    Format-2 runs predate ``ObjectiveConfig.smoothness_mixed``: their second-order
+    smoothness had no mixed terms.
+    """
+    values = dict(values)
+    if isinstance(values.get("objective"), dict):
+        values["objective"] = {"smoothness_mixed": False, **values["objective"]}
+    return values
 
 
 def _numpy_arrays_allowed() -> Any:
@@ -307,6 +321,8 @@ def load_config(path: str | os.PathLike[str]) -> TrainConfig:
             f"{p} is not a depthnormal config.json (it holds a JSON {type(record).__name__}, not an object)"
         )
     _check_format(p, record)
+    if record["format"] == 2:
+        record = _format2_config(record)
     try:
         return TrainConfig.from_dict({k: v for k, v in record.items() if k not in _HEADER})
     except ValueError as err:

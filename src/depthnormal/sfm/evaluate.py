@@ -41,6 +41,7 @@ from torch.utils.data import DataLoader, Dataset
 from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
+from depthnormal.sfm.data import size_batches
 from depthnormal.sfm.models import disparity_to_depth
 
 #: The KITTI evaluation crops by their command-line names (see the module notes), as
@@ -122,7 +123,8 @@ def evaluate_predictor(
         >>> metrics["abs_rel"], metrics["a1"], metrics["images"]
         (0.0, 1.0, 2.0)
     """
-    loader = DataLoader(dataset, batch_size=batch_size, shuffle=False)
+    # One image size per batch: the Eigen split's five dates have five sizes.
+    loader = DataLoader(dataset, batch_sampler=size_batches(dataset, batch_size))
     sums = {name: 0.0 for name in DEPTH_METRICS}
     count = 0
     errors: list[Tensor] = []

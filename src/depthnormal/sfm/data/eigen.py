@@ -103,7 +103,8 @@ class KittiEigenTest(Dataset):
     Item: ``image`` ``(3, H, W)`` at the original resolution, ``depth`` ``(1, H, W)``
     (0 where no laser point landed), ``valid`` ``(1, H, W)``, ``normals``
     ``(3, H, W)``, ``intrinsics`` ``(3, 3)`` of that resolution. Evaluate with
-    ``crop="eigen"``, ``max_depth=80`` and the network's input size.
+    ``crop="garg"`` (what published Eigen-split tables use), ``max_depth=80`` and the
+    network's input size.
 
     Raises:
         FileNotFoundError: if ``file_list`` is a path that does not exist, or an image,
