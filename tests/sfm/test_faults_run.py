@@ -128,7 +128,8 @@ def test_after_kill_9_and_resume_train_csv_holds_each_step_once(when, straight_r
         [sys.executable, str(script), str(run), when],
         capture_output=True,
         text=True,
-        env=dict(os.environ, OMP_NUM_THREADS="1"),
+        # The same thread count as this process: float sums must run in the same order.
+        env=dict(os.environ, OMP_NUM_THREADS=str(torch.get_num_threads())),
         timeout=300,
     )
     assert done.returncode == -9, done.stderr[-2000:]

@@ -1,0 +1,100 @@
+"""Speed options of a training step: mixed precision, channels-last, compiled networks and objective, Adam.
+
+Each option leaves what a step computes unchanged up to floating-point rounding:
+
+* ``precision``: ``"bf16"`` or ``"fp16"`` run the two networks under
+  :func:`torch.autocast` (convolutions in the half type, on CPUs with AMX/AVX-512
+  bfloat16 and on GPUs with tensor cores much faster than float32). Their outputs --
+  disparities, pose vectors, explainability logits -- are cast back to float32 before
+  the objective, so the losses, the d-n layers and the warp compute in float32 as in
+  a float32 step (they switch autocast off for themselves anyway). ``"fp16"`` scales
+  the loss with a :class:`torch.amp.GradScaler` (its gradients would underflow
+  otherwise); bfloat16 has float32's range and needs none. Weights and Adam's moments
+  stay float32.
+* ``channels_last``: the networks' weights and inputs in NHWC memory order, which
+  oneDNN (CPU) and cuDNN convolutions prefer.
+* ``compile``: :meth:`torch.nn.Module.compile` of both networks (in place, so their
+  ``state_dict`` keys do not change) and :func:`torch.compile` of the objective. The
+  first steps of each stage pay the compilation.
+* ``adam``: ``"for-loop"`` (torch's default on the CPU), ``"foreach"`` (multi-tensor)
+  or ``"fused"`` (one kernel per parameter group) implementation of the same update.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterable
+from typing import Any, Literal
+
+import torch
+from torch import nn
+
+from depthnormal.losses import DepthNormalLoss
+
+__all__ = ["PRECISIONS", "AdamImplementation", "Precision", "make_adam", "precision_context"]
+
+Precision = Literal["fp32", "bf16", "fp16"]
+AdamImplementation = Literal["for-loop", "foreach", "fused"]
+
+#: The ``precision`` choices and the autocast dtype of each (None: no autocast).
+PRECISIONS: dict[str, torch.dtype | None] = {"fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}
+
+
+def precision_context(precision: Precision, device: torch.device) -> contextlib.AbstractContextManager[Any]:
+    """The autocast region the networks run in (a no-op for ``"fp32"``).
+
+    Example:
+        >>> with precision_context("bf16", torch.device("cpu")):
+        ...     torch.nn.Linear(4, 4)(torch.rand(2, 4)).dtype
+        torch.bfloat16
+    """
+    dtype = PRECISIONS[precision]
+    if dtype is None:
+        return contextlib.nullcontext()
+    return torch.autocast(device.type, dtype=dtype)
+
+
+def grad_scaler(precision: Precision, device: torch.device) -> torch.amp.GradScaler | None:
+    """A gradient scaler for ``"fp16"`` (whose small gradients underflow), else None."""
+    if precision != "fp16":
+        return None
+    return torch.amp.GradScaler(device.type)
+
+
+def prepare_networks(networks: Iterable[nn.Module], *, channels_last: bool, compile: bool) -> None:
+    """Apply the memory-format and compile options to the networks, in place."""
+    for net in networks:
+        if channels_last:
+            net.to(memory_format=torch.channels_last)
+        if compile:
+            net.compile()
+
+
+def compiled_objective(objective: DepthNormalLoss, compile: bool) -> Any:
+    """The objective, compiled when asked (its signature is unchanged)."""
+    return torch.compile(objective) if compile else objective
+
+
+def make_adam(
+    params: list[nn.Parameter],
+    implementation: AdamImplementation,
+    *,
+    lr: float,
+    betas: tuple[float, float],
+    eps: float,
+) -> torch.optim.Adam:
+    """Adam over ``params`` with the chosen implementation of its update.
+
+    Example:
+        >>> w = torch.nn.Parameter(torch.ones(3))
+        >>> make_adam([w], "foreach", lr=1e-3, betas=(0.9, 0.999), eps=1e-8).defaults["foreach"]
+        True
+    """
+    options: dict[str, Any] = {"lr": lr, "betas": betas, "eps": eps}
+    if implementation == "foreach":
+        options["foreach"] = True
+    elif implementation == "fused":
+        options["fused"] = True
+    else:
+        options["foreach"] = False
+    return torch.optim.Adam(params, **options)
