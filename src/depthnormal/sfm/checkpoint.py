@@ -23,7 +23,10 @@ reconstruction allowed besides, which runs no code -- and converted on loading
 (torch 2.5 or later; with an older torch a format-2 checkpoint is refused: retrain
 it). A file of any other format, or without one, is refused with a one-line
 ``ValueError`` that names the version that wrote it; there is no conversion of
-older formats.
+older formats. Configurations written before the frames data (without the fields
+``intrinsics``, ``calibration``, ``frame_strides`` and ``static_threshold``, which only
+``data="frames"`` uses) are read with those fields at their defaults, which is what
+they trained with.
 
 **Resuming** (:func:`check_resumable`): a run may continue from a checkpoint
 whose configuration equals its own up to the fields that cannot change the
@@ -192,6 +195,8 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
         state["rng"] = converted_rng_state(state["rng"])
     if state["format"] == 2 and isinstance(state.get("config"), dict):
         state["config"] = _format2_config(state["config"])
+    if isinstance(state.get("config"), dict):
+        state["config"] = _with_frames_fields(state["config"])
     return state
 
 
@@ -205,6 +210,17 @@ def _format2_config(values: dict[str, Any]) -> dict[str, Any]:
     if isinstance(values.get("objective"), dict):
         values["objective"] = {"smoothness_mixed": False, **values["objective"]}
     return values
+
+
+#: The fields the frames data added to TrainConfig, and their defaults (what runs before them used).
+_FRAMES_FIELDS = {"intrinsics": None, "calibration": None, "frame_strides": None, "static_threshold": None}
+
+
+def _with_frames_fields(values: dict[str, Any]) -> dict[str, Any]:
+    """A configuration written before the frames data, with its frames-only fields at their defaults."""
+    if "data" not in values or all(name in values for name in _FRAMES_FIELDS):
+        return values
+    return {**_FRAMES_FIELDS, **values}
 
 
 def _numpy_arrays_allowed() -> Any:
@@ -323,6 +339,7 @@ def load_config(path: str | os.PathLike[str]) -> TrainConfig:
     _check_format(p, record)
     if record["format"] == 2:
         record = _format2_config(record)
+    record = _with_frames_fields(record)
     try:
         return TrainConfig.from_dict({k: v for k, v in record.items() if k not in _HEADER})
     except ValueError as err:

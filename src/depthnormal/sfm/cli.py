@@ -6,7 +6,10 @@ Subcommands (each registers a parser and the function that runs it):
   (:func:`depthnormal.sfm.train`); every :class:`~depthnormal.sfm.TrainConfig`
   field and every ablation switch of the objective is an option.
 * ``evaluate`` -- depth and normal metrics of a checkpoint on the synthetic
-  held-out scenes, the KITTI Eigen split or a prepared KITTI validation set.
+  held-out scenes, the KITTI Eigen split, a prepared KITTI validation set or a
+  frames folder with ground-truth depth maps.
+* ``predict`` -- depth (``.npy`` and a colour PNG) and normals for every frame of a
+  folder (:mod:`depthnormal.sfm.predict`).
 * ``prepare-kitti`` -- KITTI raw drives to SfMLearner's prepared format.
 * ``render`` -- render a synthetic sequence and write a preview panel and the raw arrays::
 

@@ -1,4 +1,4 @@
-"""The ``train``, ``evaluate`` and ``prepare-kitti`` subcommands of ``depthnormal``.
+"""The ``train``, ``evaluate``, ``predict`` and ``prepare-kitti`` subcommands of ``depthnormal``.
 
 ``train`` exposes every :class:`~depthnormal.sfm.TrainConfig` field as an option
 (``--stage1-steps``, ``--net-width``, ...) and every
@@ -22,11 +22,13 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
+from depthnormal.sfm.argtypes import positive_int
 from depthnormal.sfm.checkpoint import load_config
-from depthnormal.sfm.config import QUICK, RECIPES, SYNTHETIC_ONLY, TrainConfig
+from depthnormal.sfm.config import DATA_FIELDS, QUICK, RECIPES, TrainConfig
 from depthnormal.sfm.data.prepare import ImageFormat
 from depthnormal.sfm.distributed import process_rank
 from depthnormal.sfm.evaluate_command import add_evaluate
+from depthnormal.sfm.predict import add_predict
 from depthnormal.sfm.preflight import require_pillow
 
 _RUN, _OBJECTIVE = "train_", "objective_"
@@ -69,6 +71,8 @@ def _plain(text: str) -> str:
 def _metavar(name: str, kind: type) -> str:
     if name.endswith("_dir"):
         return "DIR"
+    if name in ("intrinsics", "calibration"):
+        return {"intrinsics": "INTRINSICS", "calibration": "FILE"}[name]
     return {int: "N", float: "X"}.get(kind, "TEXT")
 
 
@@ -139,6 +143,15 @@ def _add_train(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     run = p.add_argument_group("run options (TrainConfig; defaults of the quick recipe)")
     _add_dataclass_options(run, QUICK, _RUN)
+    run.add_argument(
+        "--frame-strides",
+        dest=_RUN + "frame_strides",
+        type=positive_int,
+        nargs="+",
+        default=None,
+        metavar="N",
+        help=f"{field_help(TrainConfig)['frame_strides']} (default: None)",
+    )
     objective = p.add_argument_group(
         "objective options (ObjectiveConfig; the Table 1 switches)",
         "Defaults of the quick recipe; --recipe paper uses ObjectiveConfig's own, the paper's.",
@@ -153,20 +166,30 @@ def _config_from_args(args: argparse.Namespace) -> TrainConfig:
     given = {k: v for k, v in vars(args).items() if v is not None}
     run = {k.removeprefix(_RUN): v for k, v in given.items() if k.startswith(_RUN)}
     objective = {k.removeprefix(_OBJECTIVE): v for k, v in given.items() if k.startswith(_OBJECTIVE)}
+    if "frame_strides" in run:
+        run["frame_strides"] = tuple(run["frame_strides"])
     data = run.get("data", base.data)
-    synthetic_only = [_flag(name) for name in SYNTHETIC_ONLY if name in run]
-    if data != "synthetic" and synthetic_only:
-        raise ValueError(
-            f"{', '.join(synthetic_only)} {'applies' if len(synthetic_only) == 1 else 'apply'} only to "
-            f"--data synthetic, not --data {data}"
-        )
-    if data == "synthetic" and "data_dir" in run:
-        raise ValueError("--data-dir applies only to --data kitti (this run trains on the synthetic scenes)")
+    _check_data_options(run, data)
     if data != base.data:  # what the recipe or config.json set for the other data does not carry over
         defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
-        other = ("data_dir",) if data == "synthetic" else SYNTHETIC_ONLY
+        other = [name for name, sources in DATA_FIELDS.items() if data not in sources]
         run = {**{name: defaults[name] for name in other}, **run}
     return dataclasses.replace(base, **run, objective=dataclasses.replace(base.objective, **objective))
+
+
+def _check_data_options(run: dict[str, Any], data: str) -> None:
+    """``ValueError`` naming the options given that do not apply to ``--data data``, grouped."""
+    wrong: dict[tuple[str, ...], list[str]] = {}
+    for name, sources in DATA_FIELDS.items():
+        if name in run and data not in sources:
+            wrong.setdefault(sources, []).append(_flag(name))
+    if not wrong:
+        return
+    parts = []
+    for sources, flags in wrong.items():
+        verb = "applies" if len(flags) == 1 else "apply"
+        parts.append(f"{', '.join(flags)} {verb} only to --data {' and '.join(sources)}")
+    raise ValueError(f"{'; '.join(parts)}, not --data {data}")
 
 
 def _run_train(args: argparse.Namespace) -> int:
@@ -174,8 +197,8 @@ def _run_train(args: argparse.Namespace) -> int:
     from depthnormal.sfm.trainer import train
 
     config = _config_from_args(args)
-    if config.data == "kitti":
-        require_pillow("training on KITTI")
+    if config.data != "synthetic":
+        require_pillow("training on KITTI" if config.data == "kitti" else "training on frames")
     result = train(config, resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
     if process_rank() != 0:  # rank 0 reports for every process
         return 0
@@ -260,7 +283,7 @@ def _run_prepare_kitti(args: argparse.Namespace) -> int:
 
 
 # The registrars of the subcommands above, in help order.
-_SUBCOMMANDS = (_add_train, add_evaluate, _add_prepare_kitti)
+_SUBCOMMANDS = (_add_train, add_evaluate, add_predict, _add_prepare_kitti)
 
 
 def _report_error(command: str, err: BaseException | str, status: int = 2) -> int:

@@ -35,10 +35,12 @@ from typing import Any, Literal
 
 from depthnormal._checks import check_sequence_length
 from depthnormal.losses.objective import ObjectiveConfig
+from depthnormal.sfm.calibration import parse_intrinsics
 from depthnormal.sfm.models import check_image_size
 
-#: Where the training snippets come from: the built-in synthetic scenes or KITTI prepared data.
-DataSource = Literal["synthetic", "kitti"]
+#: Where the training snippets come from: the built-in synthetic scenes, KITTI prepared data or a
+#: folder of your own video's frames.
+DataSource = Literal["synthetic", "kitti", "frames"]
 #: Synthetic scene family of a run; ``"mixed"`` alternates street and room over the sequences.
 Family = Literal["street", "room", "mixed"]
 #: Device of a run.
@@ -57,17 +59,33 @@ class TrainConfig:
     from plain (JSON) values, the objective nested.
 
     Attributes:
-        data: ``"synthetic"`` (the built-in scenes) or ``"kitti"`` (SfMLearner's
-            prepared format, see ``depthnormal prepare-kitti``).
-        data_dir: root of the prepared KITTI data (``data="kitti"`` only).
+        data: ``"synthetic"`` (the built-in scenes), ``"kitti"`` (SfMLearner's
+            prepared format, see ``depthnormal prepare-kitti``) or ``"frames"`` (a
+            folder of a video's frames, or a folder of such folders; see
+            :class:`~depthnormal.sfm.data.frames.FrameFolder`).
+        data_dir: root of the prepared KITTI data, or the frames folder
+            (``data="kitti"`` and ``"frames"`` only).
+        intrinsics: the camera as ``"fx,fy,cx,cy"`` in pixels of the frames as stored
+            (frames only); without it or ``calibration``, the ``calibration.txt``
+            beside the frames is read.
+        calibration: a calibration file instead: ``fx fy cx cy`` or the 9 entries of
+            K, at the frames' resolution (frames only).
         family: synthetic scene family: ``"street"``, ``"room"`` or ``"mixed"``
             (both, alternating over the sequences). Synthetic data only.
         train_sequences: synthetic sequences rendered for training.
         val_sequences: held-out synthetic sequences used for validation (0: none).
         frames_per_sequence: frames per synthetic sequence.
         sequence_length: frames per snippet (odd, at least 3; the middle one is the target).
-        frame_stride: frames between neighboring frames of a synthetic snippet
-            (see :class:`~depthnormal.synthetic.SyntheticSnippets`). Synthetic data only.
+        frame_stride: frames between neighboring frames of a synthetic snippet (see
+            :class:`~depthnormal.synthetic.SyntheticSnippets`) or of a snippet of video
+            frames. Synthetic data and frames.
+        frame_strides: several strides for frames: the snippets of each (e.g.
+            ``(1, 2, 4)``); None: ``frame_stride`` alone. Frames only.
+        static_threshold: drop static frames first: keep a frame when its mean
+            absolute difference to the last kept frame (images in [0, 1], at 64
+            pixels wide) exceeds this; 0.003 is measured to drop frames at rest only
+            (:data:`~depthnormal.sfm.data.frames.STATIC_THRESHOLD`). None: keep every
+            frame. Frames only.
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
@@ -104,10 +122,12 @@ class TrainConfig:
         num_workers: data-loading worker processes.
         device: ``"cpu"`` or ``"cuda"``.
 
-    The fields of ``SYNTHETIC_ONLY`` (``family``, ``train_sequences``,
-    ``val_sequences``, ``frames_per_sequence``, ``frame_stride``) apply only to the
-    synthetic scenes, ``data_dir`` only to KITTI: a configuration that sets one for
-    the other data is an error rather than an option silently ignored.
+    :data:`DATA_FIELDS` names the data each data-specific field applies to
+    (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
+    to the synthetic scenes, ``frame_stride`` to them and to frames, ``data_dir`` to
+    KITTI and frames, ``intrinsics``, ``calibration``, ``frame_strides`` and
+    ``static_threshold`` to frames): a configuration that sets one for other data is
+    an error rather than an option silently ignored.
 
     Raises:
         ValueError: naming the field, when a value is out of range or does not apply
@@ -127,12 +147,16 @@ class TrainConfig:
 
     data: DataSource = "synthetic"
     data_dir: str | None = None
+    intrinsics: str | None = None
+    calibration: str | None = None
     family: Family = "street"
     train_sequences: int = 48
     val_sequences: int = 4
     frames_per_sequence: int = 10
     sequence_length: int = 3
     frame_stride: int = 1
+    frame_strides: tuple[int, ...] | None = None
+    static_threshold: float | None = None
     height: int = 64
     width: int = 208
     net_width: float = 0.25
@@ -164,21 +188,23 @@ class TrainConfig:
         for name, choices in _choices().items():
             if getattr(self, name) not in choices:
                 raise ValueError(f"{name} must be one of {choices}, got {getattr(self, name)!r}")
-        if self.data == "kitti" and not self.data_dir:
-            raise ValueError("data='kitti' needs data_dir (the root written by depthnormal prepare-kitti)")
-        if self.data == "synthetic" and self.data_dir is not None:
-            raise ValueError(
-                f"data_dir applies only to data='kitti' (got data_dir={self.data_dir!r} with the synthetic "
-                "scenes): set data='kitti' to train on it, or leave data_dir out"
+        if self.data != "synthetic" and not self.data_dir:
+            what = (
+                "the root written by depthnormal prepare-kitti"
+                if self.data == "kitti"
+                else "the frames folder"
             )
-        if self.data != "synthetic":
-            changed = [n for n in SYNTHETIC_ONLY if getattr(self, n) != _FIELD_DEFAULTS[n]]
-            if changed:
+            raise ValueError(f"data={self.data!r} needs data_dir ({what})")
+        if self.frame_strides is not None:  # JSON gives a list; a tuple keeps the configuration comparable
+            object.__setattr__(self, "frame_strides", tuple(self.frame_strides))
+        for name, sources in DATA_FIELDS.items():
+            if self.data not in sources and getattr(self, name) != _FIELD_DEFAULTS[name]:
                 raise ValueError(
-                    f"{', '.join(changed)} {'applies' if len(changed) == 1 else 'apply'} only to "
-                    f"data='synthetic', not data={self.data!r}: leave "
-                    f"{'it' if len(changed) == 1 else 'them'} at the default"
+                    f"{name} applies only to {_data_list(sources)}, not data={self.data!r} (got "
+                    f"{name}={getattr(self, name)!r}): leave it at the default"
                 )
+        if self.data == "frames":
+            self._check_frames_fields()
         check_image_size(self.height, self.width)
         check_sequence_length(self.sequence_length)
         for name in ("batch_size", "train_sequences", "frames_per_sequence", "frame_stride"):
@@ -210,6 +236,36 @@ class TrainConfig:
                 f"objective must be an ObjectiveConfig, got {type(self.objective).__name__} "
                 "(TrainConfig.from_dict builds one from a dict)"
             )
+
+    def _check_frames_fields(self) -> None:
+        if self.intrinsics is not None and self.calibration is not None:
+            raise ValueError("give intrinsics or calibration, not both")
+        if self.intrinsics is not None:
+            parse_intrinsics(self.intrinsics)
+        if self.frame_strides is not None:
+            strides = self.frame_strides
+            if not strides or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in strides):
+                raise ValueError(f"frame_strides must be positive integers, got {strides}")
+            if len(set(strides)) != len(strides):
+                raise ValueError(f"frame_strides must be distinct, got {strides}")
+            if self.frame_stride != 1:
+                raise ValueError("give frame_stride or frame_strides, not both")
+        if self.static_threshold is not None and not (0 <= self.static_threshold < float("inf")):
+            raise ValueError(
+                f"static_threshold must be a finite number >= 0 or None, got {self.static_threshold}"
+            )
+
+    @property
+    def snippet_strides(self) -> tuple[int, ...]:
+        """The strides of the snippets: ``frame_strides``, else ``(frame_stride,)``.
+
+        Example:
+            >>> TrainConfig(frame_stride=5).snippet_strides
+            (5,)
+            >>> TrainConfig(data="frames", data_dir="video", frame_strides=(1, 2, 4)).snippet_strides
+            (1, 2, 4)
+        """
+        return self.frame_strides if self.frame_strides is not None else (self.frame_stride,)
 
     @property
     def families(self) -> tuple[str, ...]:
@@ -290,8 +346,28 @@ def _check_keys(what: str, values: dict[str, Any], cls: type) -> None:
         raise ValueError(f"{what} options missing: {missing}")
 
 
-#: The fields that only the synthetic scenes use (an error with ``data="kitti"`` unless at their defaults).
-SYNTHETIC_ONLY = ("family", "train_sequences", "val_sequences", "frames_per_sequence", "frame_stride")
+#: The data each data-specific field applies to; with other data it must stay at its default.
+DATA_FIELDS: dict[str, tuple[str, ...]] = {
+    "family": ("synthetic",),
+    "train_sequences": ("synthetic",),
+    "val_sequences": ("synthetic",),
+    "frames_per_sequence": ("synthetic",),
+    "frame_stride": ("synthetic", "frames"),
+    "data_dir": ("kitti", "frames"),
+    "intrinsics": ("frames",),
+    "calibration": ("frames",),
+    "frame_strides": ("frames",),
+    "static_threshold": ("frames",),
+}
+
+#: The fields that only the synthetic scenes use.
+SYNTHETIC_ONLY = tuple(name for name, sources in DATA_FIELDS.items() if sources == ("synthetic",))
+
+
+def _data_list(sources: tuple[str, ...]) -> str:
+    """``data='kitti'`` or ``data='kitti' or 'frames'``."""
+    return "data=" + " or ".join(repr(s) for s in sources)
+
 
 # Counts and intervals that may be 0 but not negative.
 _NON_NEGATIVE = (

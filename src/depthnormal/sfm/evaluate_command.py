@@ -1,7 +1,11 @@
 """The ``evaluate`` subcommand of ``depthnormal``: depth and normal metrics of a checkpoint.
 
 Options that do not apply to ``--data`` are errors (``--scenes`` on KITTI, ``--crop``
-or ``--data-dir`` on the synthetic scenes, ``--file-list`` off the Eigen split). On
+or ``--data-dir`` on the synthetic scenes, ``--file-list`` off the Eigen split,
+``--depth-dir`` off frames). ``--data frames`` evaluates on your own video: a frames
+folder and a folder of ground-truth depth maps matched by file stem
+(:class:`~depthnormal.sfm.data.frames_eval.FrameFolderEvaluation`), at the frames'
+resolution, median-scaled, without a crop. On
 KITTI the crop is named unambiguously (:data:`~depthnormal.sfm.evaluate.KITTI_CROPS`):
 ``garg`` by default on ``kitti-eigen``, as published Eigen-split tables use it.
 """
@@ -14,15 +18,28 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
+from torch.utils.data import Dataset
+
 from depthnormal.sfm.argtypes import depth_meters, positive_int
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.evaluate import KITTI_CROP_HELP, KITTI_CROPS
 from depthnormal.sfm.preflight import require_pillow
 
 #: The evaluation sets of ``depthnormal evaluate``.
-EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val"]
+EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val", "frames"]
 
 _SCENES = 16
+
+
+def _positive_float(text: str) -> float:
+    """A finite number > 0 (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite positive number, got {text}")
+    return value
 
 
 def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
@@ -43,14 +60,40 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
         "--data",
         choices=typing.get_args(EvaluationData),
         default="synthetic",
-        help="held-out synthetic scenes, the KITTI Eigen test split (kitti-eigen: --data-dir, --file-list) "
-        "or the validation snippets of a prepared KITTI root (kitti-val: --data-dir) (default: synthetic)",
+        help="held-out synthetic scenes, the KITTI Eigen test split (kitti-eigen: --data-dir, --file-list), "
+        "the validation snippets of a prepared KITTI root (kitti-val: --data-dir) or a folder of video "
+        "frames with ground-truth depth maps (frames: --data-dir, --depth-dir) (default: synthetic)",
     )
     p.add_argument(
         "--data-dir",
         type=Path,
         metavar="DIR",
-        help="KITTI raw root (kitti-eigen) or prepared root (kitti-val)",
+        help="KITTI raw root (kitti-eigen), prepared root (kitti-val) or frames folder (frames)",
+    )
+    p.add_argument(
+        "--depth-dir",
+        type=Path,
+        metavar="DIR",
+        help="ground-truth depth maps matched to the frames by file stem: .npy in meters or 16-bit PNG "
+        "(--depth-scale); 0 marks no depth (frames)",
+    )
+    p.add_argument(
+        "--depth-scale",
+        type=_positive_float,
+        metavar="S",
+        help="16-bit PNG depth maps hold depth * S (1000: millimeters) (frames)",
+    )
+    p.add_argument(
+        "--intrinsics",
+        metavar="INTRINSICS",
+        help="the camera as fx,fy,cx,cy at the frames' resolution (frames; default: calibration.txt beside "
+        "the frames)",
+    )
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        metavar="FILE",
+        help="a calibration file instead: fx fy cx cy, or the 9 entries of K (frames)",
     )
     p.add_argument(
         "--file-list",
@@ -103,7 +146,10 @@ def _check_evaluate_options(args: argparse.Namespace) -> None:
     if args.crop is not None and data == "synthetic":
         wrong.append(("--crop", "--data kitti-eigen and kitti-val"))
     if args.data_dir is not None and data == "synthetic":
-        wrong.append(("--data-dir", "--data kitti-eigen and kitti-val"))
+        wrong.append(("--data-dir", "--data kitti-eigen and kitti-val, and to --data frames"))
+    for option in ("depth_dir", "depth_scale", "intrinsics", "calibration"):
+        if getattr(args, option) is not None and data != "frames":
+            wrong.append(("--" + option.replace("_", "-"), "--data frames"))
     if args.file_list is not None and data != "kitti-eigen":
         wrong.append(("--file-list", "--data kitti-eigen"))
     if wrong:
@@ -113,6 +159,12 @@ def _check_evaluate_options(args: argparse.Namespace) -> None:
         raise ValueError("--data kitti-eigen needs --data-dir (KITTI raw root) and --file-list")
     if data == "kitti-val" and args.data_dir is None:
         raise ValueError("--data kitti-val needs --data-dir (the prepared root)")
+    if data == "frames" and (args.data_dir is None or args.depth_dir is None):
+        raise ValueError(
+            "--data frames needs --data-dir (the frames) and --depth-dir (their ground-truth depth)"
+        )
+    if args.intrinsics is not None and args.calibration is not None:
+        raise ValueError("give --intrinsics or --calibration, not both")
     if not args.min_depth < args.max_depth:
         raise ValueError(f"--min-depth must be below --max-depth, got {args.min_depth} and {args.max_depth}")
 
@@ -148,12 +200,27 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     }
     info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": restored.step, "data": args.data}
     info.update(min_depth=args.min_depth, max_depth=args.max_depth)
+    dataset: Dataset
     if args.data == "synthetic":
         from depthnormal.synthetic import SyntheticEvaluation
 
         scenes = args.scenes or _SCENES
         dataset = SyntheticEvaluation(scenes, 1, *size, families=config.families, base_seed=config.seed)
         info.update(scenes=scenes, family=config.family, size=f"{size[0]}x{size[1]}")
+    elif args.data == "frames":
+        from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+
+        dataset = FrameFolderEvaluation(
+            args.data_dir,
+            args.depth_dir,
+            args.intrinsics,
+            calibration=args.calibration,
+            depth_scale=args.depth_scale,
+        )
+        options.update(input_size=size)
+        info.update(data_dir=str(args.data_dir), depth_dir=str(args.depth_dir), images=len(dataset))
+        if args.depth_scale is not None:
+            info["depth_scale"] = args.depth_scale
     else:
         crop = args.crop or ("garg" if args.data == "kitti-eigen" else "none")
         if args.data == "kitti-eigen":

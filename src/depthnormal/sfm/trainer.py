@@ -283,8 +283,8 @@ def train(
     # Everything that can refuse the run is checked first: a refused run writes nothing.
     rank, world = rank_and_world_size()
     device = run_device(config, world)
-    if config.data == "kitti" and datasets is None:
-        require_pillow("reading KITTI images")
+    if config.data != "synthetic" and datasets is None:
+        require_pillow("reading KITTI images" if config.data == "kitti" else "reading the frames")
     restored = resumable_checkpoint(resume, config, device)
     out = Path(config.out_dir)
     check_run_dir(out, resume=Path(resume) if resume is not None else None, overwrite=overwrite)

@@ -10,8 +10,8 @@ from PIL import Image
 
 from depthnormal.formats import DataFileError
 from depthnormal.geometry import scale_intrinsics
+from depthnormal.sfm.calibration import parse_intrinsics, read_calibration
 from depthnormal.sfm.data._io import read_image, resize
-from depthnormal.sfm.data.calibration import parse_intrinsics, read_calibration
 from depthnormal.sfm.data.frames import (
     STATIC_THRESHOLD,
     FrameFolder,

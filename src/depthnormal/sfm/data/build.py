@@ -19,7 +19,11 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
     held-out scenes (None when 0). ``data="kitti"``:
     :class:`~depthnormal.sfm.data.KittiPrepared` of ``train.txt`` resized to the
     run's size, and :class:`~depthnormal.sfm.data.KittiPreparedEvaluation` of
-    ``val.txt`` (None where it has no ground truth).
+    ``val.txt`` (None where it has no ground truth). ``data="frames"``:
+    :class:`~depthnormal.sfm.data.frames.FrameFolder` of ``data_dir`` at the run's
+    size, with its intrinsics, strides (:attr:`~depthnormal.sfm.TrainConfig.snippet_strides`)
+    and static-frame threshold, and no validation set (a video's ground truth, where
+    there is any, is for ``depthnormal evaluate --data frames``).
 
     Example:
         >>> from depthnormal.sfm import TrainConfig
@@ -53,6 +57,19 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
             )
         return train_set, val_set
     assert config.data_dir is not None
+    if config.data == "frames":
+        from depthnormal.sfm.data.frames import FrameFolder
+
+        frames = FrameFolder(
+            config.data_dir,
+            config.intrinsics,
+            calibration=config.calibration,
+            size=(config.height, config.width),
+            sequence_length=config.sequence_length,
+            strides=config.snippet_strides,
+            static_threshold=config.static_threshold,
+        )
+        return frames, None
     train_set = KittiPrepared(config.data_dir, "train", config.sequence_length, (config.height, config.width))
     kitti_val: Dataset | None = None
     if (Path(config.data_dir) / "val.txt").is_file():

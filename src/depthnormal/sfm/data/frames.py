@@ -8,7 +8,7 @@ ignored. Greyscale and palette frames are read as RGB. Every frame of a sequence
 have one size; sequences may differ in size when ``size`` resizes them to one.
 
 **Intrinsics** at the frames' resolution, as an ``fx,fy,cx,cy`` string or a calibration
-file (:mod:`~depthnormal.sfm.data.calibration`), or a ``calibration.txt`` found in each
+file (:mod:`~depthnormal.sfm.calibration`), or a ``calibration.txt`` found in each
 sequence folder or in the root.
 
 **Snippets.** Frames are decoded once, resized to ``size`` (bilinear, anti-aliased,
@@ -59,8 +59,8 @@ from torch.utils.data import Dataset
 from depthnormal._checks import check_number, check_positive_int, check_sequence_length
 from depthnormal.formats import DataFileError
 from depthnormal.geometry.camera import scale_intrinsics
+from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import image_size, read_image, resize
-from depthnormal.sfm.data.calibration import folder_intrinsics
 
 #: File suffixes read as frames (case-insensitive).
 FRAME_SUFFIXES = (".png", ".jpg", ".jpeg")

@@ -10,7 +10,7 @@ fewer frames than the camera).
 16-bit PNG: ``depth = value / depth_scale`` (1000 for millimetres, 5000 in the TUM
 RGB-D benchmark), greyscale. In both, 0 marks a pixel without depth (a sensor hole);
 NaN, inf and negative values are errors. Evaluation is at the frames' resolution with
-their intrinsics (see :mod:`~depthnormal.sfm.data.calibration`).
+their intrinsics (see :mod:`~depthnormal.sfm.calibration`).
 
 **Checks.** Matches, sizes (from the file headers) and the PNG mode are checked when
 the set is built; the values of a map when its item is read. Each problem is a
@@ -32,8 +32,8 @@ from torch.utils.data import Dataset
 from depthnormal._checks import check_number
 from depthnormal.formats import DataFileError
 from depthnormal.geometry.depth_to_normal import depth_to_normal
+from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import _pil, evaluation_item, read_ground_truth, read_image
-from depthnormal.sfm.data.calibration import folder_intrinsics
 from depthnormal.sfm.data.frames import FrameSequence, list_sequences, natural_key
 
 #: Suffixes of ground-truth depth maps.
