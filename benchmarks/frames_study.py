@@ -1,0 +1,299 @@
+"""What the frames loader's options do to depth learned from a slow hand-held video.
+
+Renders a phone-like video of a ``room`` scene (4:3 frames, a 65 degree field of view)
+whose camera moves at ``--speed`` times the room family's hand-held pace (the room
+camera moves about 1.7 cm a frame; real hand-held footage is slower still) after
+``--static`` frames at rest, with sensor noise, and exports it as a frames folder
+(:func:`depthnormal.synthetic.export.write_frames`). A second video of another room
+is the held-out test video. For each variant of
+:class:`~depthnormal.sfm.data.frames.FrameFolder` -- every frame at stride 1, static
+frames dropped, strides (1, 2, 4), frame stride 5, the dropped frames at strides
+(1, 2, 4), and stride 1 at twice the resolution -- the quick recipe trains the same
+number of steps from the same seed (``depthnormal.sfm.train`` with the datasets given),
+and the script prints Markdown tables of Abs Rel, delta < 1.25 and the median normal
+error (from the predicted depth) on the held-out video and on the training video
+itself (what a user training on their own video gets), beside the constant-depth
+baseline; all under median scaling at the videos' resolution.
+
+Usage::
+
+    python -m benchmarks.frames_study --out runs/frames_study        # the study
+    python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
+    python -m benchmarks.frames_study --measure-static                # the static-frame threshold
+
+``--measure-static`` prints the frame-to-frame change that static-frame dropping
+measures (:func:`~depthnormal.sfm.data.frames.frame_changes`) for frames at rest with
+sensor noise (PNG and JPEG) and for moving cameras of several speeds: the measurement
+behind :data:`~depthnormal.sfm.data.frames.STATIC_THRESHOLD`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from PIL import Image
+
+from benchmarks.harness import machine, markdown_table
+from depthnormal.sfm import QUICK, constant_predictor, evaluate_dataset, evaluate_predictor, train
+from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder, frame_changes
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.synthetic import SyntheticSequence, Trajectory, Wave, make_scene, render_frame
+from depthnormal.synthetic.export import write_frames
+
+# The videos: 4:3 frames, fx = fy for a 65 degree horizontal field of view (a phone's main camera).
+VIDEO_SIZE = (192, 256)
+TRAIN_SIZE = (96, 128)
+HIGH_SIZE = (192, 256)
+NOISE = 2.0 / 255.0  # sensor noise (standard deviation) of every frame, re-drawn per frame
+
+
+def phone_intrinsics(height: int, width: int) -> torch.Tensor:
+    """A 65 degree horizontal field of view, square pixels, the principal point at the centre."""
+    f = (width / 2) / math.tan(math.radians(65.0) / 2)
+    return torch.tensor(
+        [[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]], dtype=torch.float64
+    )
+
+
+def slowed(trajectory: Trajectory, speed: float) -> Trajectory:
+    """The same path at ``speed`` times the pace: every sinusoid's frequency and the drift scaled."""
+
+    def scale(waves: tuple[Wave, ...]) -> tuple[Wave, ...]:
+        return tuple(Wave(w.amplitude, w.frequency * speed, w.phase) for w in waves)
+
+    return Trajectory(
+        trajectory.position,
+        tuple(v * speed for v in trajectory.velocity),  # type: ignore[arg-type]
+        scale(trajectory.position_waves),
+        trajectory.angles,
+        scale(trajectory.angle_waves),
+    )
+
+
+def hand_held_video(
+    seed: int,
+    frames: int,
+    speed: float,
+    static: int,
+    size: tuple[int, int] = VIDEO_SIZE,
+    noise: float = NOISE,
+) -> SyntheticSequence:
+    """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames."""
+    scene = make_scene("room", seed)
+    scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
+    moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
+    poses = torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
+    K = phone_intrinsics(*size).float()
+    rendered = {}
+    for k in range(frames):
+        key = max(0, k - static)
+        if key not in rendered:
+            rendered[key] = render_frame(scene, poses[k], K, *size)
+    views = [rendered[max(0, k - static)] for k in range(frames)]
+    generator = torch.Generator().manual_seed(seed)
+    images = torch.stack([v.image for v in views])
+    images = (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
+    return SyntheticSequence(
+        images=images,
+        depth=torch.stack([v.depth for v in views]),
+        normals=torch.stack([v.normals for v in views]),
+        labels=torch.stack([v.labels for v in views]),
+        planar=torch.stack([v.planar for v in views]),
+        world_to_camera=poses,
+        intrinsics=K,
+        family="room",
+        seed=seed,
+    )
+
+
+def median_flow(video: SyntheticSequence, width: int = 128, start: int = 0) -> float:
+    """Median optical flow (pixels a frame at ``width`` pixels wide) of the frames from ``start`` on."""
+    h, w = video.images.shape[-2:]
+    K = video.intrinsics.double()
+    v, u = torch.meshgrid(
+        torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
+    )
+    rays = torch.linalg.inv(K) @ torch.stack([u, v, torch.ones_like(u)]).reshape(3, -1)
+    flows = []
+    for t in range(start, len(video) - 1):
+        points = rays * video.depth[t].double().reshape(1, -1)
+        T = video.relative_pose(t, t + 1).double()
+        moved = K @ (T[:3, :3] @ points + T[:3, 3:])
+        uv = moved[:2] / moved[2:]
+        flows.append((uv - (K @ rays)[:2]).norm(dim=0))
+    return float(torch.cat(flows).median()) * width / w
+
+
+def _jpeg(image: torch.Tensor, quality: int = 90) -> torch.Tensor:
+    array = (image.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
+    buffer = io.BytesIO()
+    Image.fromarray(array).save(buffer, format="JPEG", quality=quality)
+    buffer.seek(0)
+    return torch.from_numpy(np.asarray(Image.open(buffer).convert("RGB")).copy()).permute(2, 0, 1)
+
+
+def measure_static(seeds: list[int], frames: int) -> None:
+    """Print frame_changes for frames at rest (with noise) and moving cameras, at the training size."""
+    from depthnormal.sfm.data._io import resize
+
+    rows = []
+    cases: list[tuple[str, float, int, bool]] = [
+        ("at rest, noise 2/255, PNG", 0.0, frames, False),
+        ("at rest, noise 2/255, JPEG q90", 0.0, frames, True),
+        ("speed 0.1", 0.1, 0, False),
+        ("speed 0.2", 0.2, 0, False),
+        ("speed 0.5", 0.5, 0, False),
+        ("speed 1 (the room family)", 1.0, 0, False),
+    ]
+    for name, speed, static, jpeg in cases:
+        changes, flows = [], []
+        for seed in seeds:
+            video = hand_held_video(seed, frames, max(speed, 1e-9), static)
+            if speed > 0:
+                flows.append(median_flow(video))
+            images = [
+                _jpeg(im) if jpeg else (im * 255 + 0.5).floor().clamp(0, 255).to(torch.uint8)
+                for im in video.images
+            ]
+            small = torch.stack([resize(im.float() / 255, TRAIN_SIZE) for im in images])
+            cached = (small * 255).round().to(torch.uint8)
+            changes.append(frame_changes(cached))
+        c = torch.cat(changes)
+        flow = f"{np.median(flows):.2f}" if flows else "0"
+        rows.append([name, flow, f"{c.min():.4f}", f"{c.median():.4f}", f"{c.max():.4f}"])
+    print(
+        f"{machine()}; room seeds {seeds}, {frames} frames, {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video cached at "
+        f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]}; STATIC_THRESHOLD = {STATIC_THRESHOLD}\n"
+    )
+    header = ["frames", "median flow px/frame at 128 wide", "change min", "change median", "change max"]
+    print(markdown_table(header, rows))
+
+
+#: The variants: FrameFolder options and the training size.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "every frame, stride 1": {"strides": 1},
+    "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
+    "strides 1, 2, 4": {"strides": (1, 2, 4)},
+    "frame stride 5": {"strides": 5},
+    "dropped + strides 1, 2, 4": {"strides": (1, 2, 4), "static_threshold": STATIC_THRESHOLD},
+    f"stride 1 at {HIGH_SIZE[0]}x{HIGH_SIZE[1]}": {"strides": 1, "size": HIGH_SIZE},
+}
+
+
+def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
+    return [
+        name,
+        snippets,
+        f"{metrics['abs_rel']:.4f}",
+        f"{metrics['a1']:.4f}",
+        f"{metrics['normal_median']:.2f}",
+    ]
+
+
+def run_study(args: argparse.Namespace, out: Path) -> None:
+    started = time.perf_counter()
+    train_video = hand_held_video(args.seed, args.frames, args.speed, args.static)
+    test_video = hand_held_video(args.seed + 1000, args.test_frames, args.speed, 0)
+    train_dir = write_frames(out / "train_video", train_video, depth_png=False)
+    test_dir = write_frames(out / "test_video", test_video, depth_png=False)
+    rendered = time.perf_counter() - started
+    # Read once (the ground-truth normals of every item included), shared by every variant.
+    test_data = FrameFolderEvaluation(test_dir.frames, test_dir.depth)
+    own_data = FrameFolderEvaluation(train_dir.frames, train_dir.depth)
+    test_set = [test_data[i] for i in range(len(test_data))]
+    own_set = [own_data[i] for i in range(len(own_data))]
+    steps1 = round(args.steps * 0.75)
+    base = dataclasses.replace(
+        QUICK, stage1_steps=steps1, stage2_steps=args.steps - steps1, seed=args.seed, val_every=0,
+        preview_every=0, checkpoint_every=0, log_every=max(1, args.steps),
+    )  # fmt: skip
+    tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
+    for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
+        tables[evaluated].append(_row("constant depth", "", evaluate_predictor(constant_predictor(), data)))
+    timings = []
+    for name, options in VARIANTS.items():
+        options = dict(options)
+        size = options.pop("size", TRAIN_SIZE)
+        t0 = time.perf_counter()
+        try:
+            snippets = FrameFolder(train_dir.frames, size=size, **options)
+        except ValueError as err:  # too few frames kept for the strides: say so in the tables
+            for rows in tables.values():
+                rows.append([name, f"n/a: {err}", "", "", ""])
+            continue
+        config = dataclasses.replace(
+            base,
+            height=size[0],
+            width=size[1],
+            out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
+        )
+        result = train(config, progress=False, datasets=(snippets, None), overwrite=True)
+        result.disp_net.eval()
+        kept = sum(len(k) for k in snippets.kept)
+        label = f"{len(snippets)} ({kept} of {args.frames} frames)"
+        for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
+            metrics = evaluate_dataset(result.disp_net, data, input_size=size)
+            tables[evaluated].append(_row(name, label, metrics))
+        timings.append(
+            f"{name}: {time.perf_counter() - t0:.0f} s ({result.seconds / result.steps:.3f} s/step)"
+        )
+    flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
+    print(f"{machine()}")
+    print(
+        f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
+        f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
+        f"{flow:.2f} px/frame at 128 wide); {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
+        f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
+        f"{args.steps - steps1} steps, seed {args.seed}; median scaling, cap 80 m\n"
+    )
+    header = ["variant", "snippets", "Abs Rel", "δ<1.25", "normal median°"]
+    for evaluated, rows in tables.items():
+        print(f"**{evaluated}**\n\n{markdown_table(header, rows)}\n")
+    print(f"rendering {rendered:.0f} s; " + "; ".join(timings))
+    print(f"total {time.perf_counter() - started:.0f} s")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--steps", type=int, default=1200, help="training steps per variant (3/4 in stage 1)")
+    parser.add_argument("--frames", type=int, default=120, help="frames of the training video")
+    parser.add_argument(
+        "--test-frames", type=int, default=None, help="frames of the test video (default: --frames / 4)"
+    )
+    parser.add_argument("--speed", type=float, default=0.25, help="camera pace, times the room family's")
+    parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--out", type=Path, default=None, help="where the videos and runs go (default: a temporary folder)"
+    )
+    parser.add_argument(
+        "--measure-static", action="store_true", help="print the static-frame measurement only"
+    )
+    args = parser.parse_args(argv)
+    if args.static is None:
+        args.static = args.frames // 3
+    if args.test_frames is None:
+        args.test_frames = max(2, args.frames // 4)
+    if args.measure_static:
+        measure_static([0, 1, 2, 3], max(args.frames // 4, 8))
+        return
+    if args.out is None:
+        with tempfile.TemporaryDirectory() as folder:
+            run_study(args, Path(folder))
+    else:
+        run_study(args, args.out)
+
+
+if __name__ == "__main__":
+    main()
