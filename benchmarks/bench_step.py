@@ -1,17 +1,23 @@
-"""Cost of one training step with the full objective over one baseline step.
+"""Cost of one training step: the full objective against the baseline, and the speed options.
 
 Usage::
 
     python -m benchmarks.bench_step                       # the paper's size: 128x416, B=4, width 1
     python -m benchmarks.bench_step --height 64 --width 208 --net-width 0.25   # the quick recipe
+    python -m benchmarks.bench_step --variants "eager fp32,bf16 autocast"    # a subset
+    python -m benchmarks.bench_step --device cuda --batch 16
 
 One training step is what :func:`depthnormal.sfm.train` does per batch: both
 networks forward, the 4-scale objective, backward through everything, an Adam
 update. The baseline step uses the Eq. 7 objective (no d-n layers, the Zhou et
 al. baseline and our stage 1); the full step uses Eq. 9 (the paper's model,
-stage 2). Both run in this process, interleaved, on the same synthetic batch, and
-the table gives median times and the ratio full / baseline (the paper's
-throughput claim, and our target of at most 1.10 at the paper's size).
+stage 2). Every variant -- a combination of the trainer's speed options
+(:mod:`depthnormal.sfm.acceleration`) -- runs in this process on the same batch,
+with its own copy of the same initial networks; steps are interleaved over
+variants and objectives so that drift hits all alike. The table gives median
+times, each variant's ratio to today's eager float32 baseline step, the d-n
+overhead (full / baseline within the variant) and, for compiled variants, the
+compilation time of the first steps (not in the medians).
 """
 
 from __future__ import annotations
@@ -26,7 +32,80 @@ import torch
 from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
 from depthnormal.sfm import RECIPES, build_models, count_parameters, training_step
+from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
 from depthnormal.synthetic import SyntheticSnippets
+
+#: name -> TrainConfig speed options; "eager fp32" is today's step, the reference.
+VARIANTS: dict[str, dict[str, object]] = {
+    "eager fp32": {},
+    "channels_last": {"channels_last": True},
+    "foreach Adam": {"adam": "foreach"},
+    "fused Adam": {"adam": "fused"},
+    "bf16 autocast": {"precision": "bf16"},
+    "bf16 + channels_last": {"precision": "bf16", "channels_last": True},
+    "fp16 autocast + scaler": {"precision": "fp16"},
+    "compiled": {"compile": True},
+    "compiled + bf16": {"compile": True, "precision": "bf16"},
+    "compiled + bf16 + channels_last + fused Adam": {
+        "compile": True,
+        "precision": "bf16",
+        "channels_last": True,
+        "adam": "fused",
+    },
+}
+
+
+class Variant:
+    """One variant's networks, optimizer, objectives and step."""
+
+    def __init__(self, config, options: dict[str, object], batch, device: torch.device) -> None:
+        self.precision = options.get("precision", "fp32")
+        channels_last = bool(options.get("channels_last", False))
+        compile_ = bool(options.get("compile", False))
+        torch.manual_seed(0)
+        self.disp_net, self.pose_net = (net.to(device) for net in build_models(config))
+        prepare_networks([self.disp_net, self.pose_net], channels_last=channels_last, compile=compile_)
+        params = [*self.disp_net.parameters(), *self.pose_net.parameters()]
+        self.optimizer = make_adam(
+            params, options.get("adam", "for-loop"), lr=config.learning_rate, betas=(0.9, 0.999), eps=1e-8
+        )
+        self.scaler = grad_scaler(self.precision, device)
+        self.objectives = {
+            stage: compiled_objective(DepthNormalLoss(config.stage_objective(stage)), compile_)
+            for stage in (1, 2)
+        }
+        self.batch = dict(batch)
+        if channels_last:
+            self.batch["target"] = batch["target"].contiguous(memory_format=torch.channels_last)
+        self.normalize_depth = config.normalize_depth
+        self.device = device
+
+    def step(self, stage: int) -> float:
+        _synchronize(self.device)
+        start = time.perf_counter()
+        total, _, _ = training_step(
+            self.disp_net,
+            self.pose_net,
+            self.objectives[stage],
+            self.batch,
+            normalize_depth=self.normalize_depth,
+            precision=self.precision,
+        )
+        self.optimizer.zero_grad(set_to_none=True)
+        if self.scaler is None:
+            total.backward()
+            self.optimizer.step()
+        else:
+            self.scaler.scale(total).backward()
+            self.scaler.step(self.optimizer)
+            self.scaler.update()
+        _synchronize(self.device)
+        return time.perf_counter() - start
+
+
+def _synchronize(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -36,7 +115,20 @@ def main(argv: list[str] | None = None) -> None:
         "--recipe", choices=sorted(RECIPES), default="paper", help="objective of this recipe (default: paper)"
     )
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (default: cpu)")
+    parser.add_argument(
+        "--variants",
+        default=",".join(VARIANTS),
+        help=f"comma-separated subset of: {', '.join(VARIANTS)} (default: all)",
+    )
     args = parser.parse_args(argv)
+    device = torch.device(args.device)
+    names = [name.strip() for name in args.variants.split(",") if name.strip()]
+    unknown = [name for name in names if name not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
+    if "eager fp32" not in names:
+        names.insert(0, "eager fp32")
 
     config = dataclasses.replace(
         RECIPES[args.recipe],
@@ -47,41 +139,54 @@ def main(argv: list[str] | None = None) -> None:
     )
     data = SyntheticSnippets(1, args.batch + 2, 3, args.height, args.width)
     items = [data[i] for i in range(args.batch)]
-    batch = {k: torch.stack([it[k] for it in items]) for k in ("target", "sources", "intrinsics")}
-    torch.manual_seed(0)
-    disp_net, pose_net = build_models(config)
-    optimizer = torch.optim.Adam([*disp_net.parameters(), *pose_net.parameters()], lr=config.learning_rate)
-    objectives = {
-        "baseline step (Eq. 7, no d-n)": DepthNormalLoss(config.stage_objective(1)),
-        "full step (Eq. 9)": DepthNormalLoss(config.stage_objective(2)),
-    }
-
-    def step(objective: DepthNormalLoss) -> float:
-        start = time.perf_counter()
-        total, _, _ = training_step(
-            disp_net, pose_net, objective, batch, normalize_depth=config.normalize_depth
-        )
-        optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        optimizer.step()
-        return time.perf_counter() - start
-
-    for objective in objectives.values():  # warm-up
-        step(objective)
-    times: dict[str, list[float]] = {name: [] for name in objectives}
+    batch = {k: torch.stack([it[k] for it in items]).to(device) for k in ("target", "sources", "intrinsics")}
+    variants = {name: Variant(config, VARIANTS[name], batch, device) for name in names}
+    compile_seconds: dict[str, float] = {}
+    for name, variant in variants.items():  # warm-up; compiled variants compile here
+        started = time.perf_counter()
+        for stage in (1, 2, 1, 2):
+            variant.step(stage)
+        compile_seconds[name] = time.perf_counter() - started
+        print(f"  warm-up {name}: {compile_seconds[name]:.1f} s", file=sys.stderr, flush=True)
+    times: dict[tuple[str, int], list[float]] = {(name, stage): [] for name in names for stage in (1, 2)}
     for _ in range(args.repeats):
-        for name, objective in objectives.items():  # interleaved, so drift hits both alike
-            times[name].append(step(objective))
-            print(f"  {name}: {1e3 * times[name][-1]:.0f} ms", file=sys.stderr, flush=True)
-    medians = {name: 1e3 * statistics.median(t) for name, t in times.items()}
-    base = medians["baseline step (Eq. 7, no d-n)"]
-    rows = [[name, f"{ms:.0f}", f"{ms / base:.3f}"] for name, ms in medians.items()]
-    params = count_parameters(disp_net) + count_parameters(pose_net)
+        for name, variant in variants.items():
+            for stage in (1, 2):
+                times[(name, stage)].append(variant.step(stage))
+        print(f"  repeat done: {[round(1e3 * t[-1]) for t in times.values()]}", file=sys.stderr, flush=True)
+    medians = {key: 1e3 * statistics.median(t) for key, t in times.items()}
+    reference = medians[("eager fp32", 1)]
+    rows = []
+    for name in names:
+        base, full = medians[(name, 1)], medians[(name, 2)]
+        compiled = bool(VARIANTS[name].get("compile"))
+        rows.append(
+            [
+                name,
+                f"{base:.0f}",
+                f"{full:.0f}",
+                f"{base / reference:.3f}",
+                f"{full / reference:.3f}",
+                f"{full / base:.3f}",
+                f"{compile_seconds[name]:.0f}" if compiled else "",
+            ]
+        )
+    params = count_parameters(variants[names[0]].disp_net) + count_parameters(variants[names[0]].pose_net)
+    where = machine() if device.type == "cpu" else torch.cuda.get_device_name(device)
     print(
         f"B={args.batch}, {args.height}x{args.width}, net width {args.net_width} ({params:,} parameters), "
-        f"{args.recipe} objective, {args.repeats} interleaved repeats, float32, CPU ({machine()})\n"
+        f"{args.recipe} objective, {args.repeats} interleaved repeats, {device.type} ({where})\n"
     )
-    print(markdown_table(["step", "median ms", "ratio to baseline"], rows))
+    header = [
+        "variant",
+        "baseline step ms",
+        "full step ms",
+        "baseline / eager fp32 baseline",
+        "full / eager fp32 baseline",
+        "d-n overhead (full / baseline)",
+        "warm-up s (compile)",
+    ]
+    print(markdown_table(header, rows))
 
 
 if __name__ == "__main__":

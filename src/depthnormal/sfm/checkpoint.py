@@ -85,6 +85,9 @@ _RESUME_FREE = frozenset(
         "max_minutes",
         "num_workers",
         "device",
+        "channels_last",
+        "compile",
+        "adam",
         "stage1_steps",
         "stage2_steps",
     }
@@ -196,7 +199,7 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     if state["format"] == 2 and isinstance(state.get("config"), dict):
         state["config"] = _format2_config(state["config"])
     if isinstance(state.get("config"), dict):
-        state["config"] = _with_frames_fields(state["config"])
+        state["config"] = _with_added_fields(state["config"])
     return state
 
 
@@ -212,15 +215,25 @@ def _format2_config(values: dict[str, Any]) -> dict[str, Any]:
     return values
 
 
-#: The fields the frames data added to TrainConfig, and their defaults (what runs before them used).
-_FRAMES_FIELDS = {"intrinsics": None, "calibration": None, "frame_strides": None, "static_threshold": None}
+#: The fields added to TrainConfig since format 2 -- the frames data and the speed options --
+#: and their defaults (what runs written before them used).
+_ADDED_FIELDS = {
+    "intrinsics": None,
+    "calibration": None,
+    "frame_strides": None,
+    "static_threshold": None,
+    "precision": "fp32",
+    "channels_last": False,
+    "compile": False,
+    "adam": "for-loop",
+}
 
 
-def _with_frames_fields(values: dict[str, Any]) -> dict[str, Any]:
-    """A configuration written before the frames data, with its frames-only fields at their defaults."""
-    if "data" not in values or all(name in values for name in _FRAMES_FIELDS):
+def _with_added_fields(values: dict[str, Any]) -> dict[str, Any]:
+    """A configuration written before the newer fields, with those at their defaults."""
+    if "data" not in values or all(name in values for name in _ADDED_FIELDS):
         return values
-    return {**_FRAMES_FIELDS, **values}
+    return {**_ADDED_FIELDS, **values}
 
 
 def _numpy_arrays_allowed() -> Any:
@@ -339,7 +352,7 @@ def load_config(path: str | os.PathLike[str]) -> TrainConfig:
     _check_format(p, record)
     if record["format"] == 2:
         record = _format2_config(record)
-    record = _with_frames_fields(record)
+    record = _with_added_fields(record)
     try:
         return TrainConfig.from_dict({k: v for k, v in record.items() if k not in _HEADER})
     except ValueError as err:

@@ -35,6 +35,7 @@ from typing import Any, Literal
 
 from depthnormal._checks import check_sequence_length
 from depthnormal.losses.objective import ObjectiveConfig
+from depthnormal.sfm.acceleration import AdamImplementation, Precision
 from depthnormal.sfm.calibration import parse_intrinsics
 from depthnormal.sfm.models import check_image_size
 
@@ -121,6 +122,14 @@ class TrainConfig:
         checkpoint_every: checkpoint interval (steps; always at the end).
         num_workers: data-loading worker processes.
         device: ``"cpu"`` or ``"cuda"``.
+        precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"``: the networks under autocast,
+            the objective in float32 (fp16 with a gradient scaler); see
+            :mod:`depthnormal.sfm.acceleration`.
+        channels_last: the networks' weights and inputs in channels-last memory order.
+        compile: compile the networks (:meth:`torch.nn.Module.compile`) and the
+            objective (:func:`torch.compile`); the first steps of each stage compile.
+        adam: Adam's implementation: ``"for-loop"``, ``"foreach"`` or ``"fused"`` (the
+            same update).
 
     :data:`DATA_FIELDS` names the data each data-specific field applies to
     (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
@@ -183,6 +192,10 @@ class TrainConfig:
     checkpoint_every: int = 500
     num_workers: int = 0
     device: Device = "cpu"
+    precision: Precision = "fp32"
+    channels_last: bool = False
+    compile: bool = False
+    adam: AdamImplementation = "for-loop"
 
     def __post_init__(self) -> None:
         for name, choices in _choices().items():

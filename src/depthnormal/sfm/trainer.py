@@ -54,6 +54,14 @@ from torch.utils.data import DataLoader, Dataset
 from depthnormal._checks import disable_checks
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
+from depthnormal.sfm.acceleration import (
+    Precision,
+    compiled_objective,
+    grad_scaler,
+    make_adam,
+    precision_context,
+    prepare_networks,
+)
 from depthnormal.sfm.checkpoint import remove_stale_temporaries, save_checkpoint, save_config
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.build import build_datasets
@@ -133,6 +141,7 @@ def training_step(
     batch: dict[str, Tensor],
     *,
     normalize_depth: bool = False,
+    precision: Precision = "fp32",
 ) -> tuple[Tensor, dict[str, Tensor], dict[str, Any]]:
     """One forward pass of both networks and the objective (no backward pass, no update).
 
@@ -144,6 +153,9 @@ def training_step(
             ``intrinsics`` ``(B, 3, 3)``.
         normalize_depth: divide each depth map by its per-image mean first (see
             :class:`~depthnormal.sfm.TrainConfig`).
+        precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"`` to run the networks under
+            autocast; their outputs are cast to float32 before the objective
+            (:mod:`depthnormal.sfm.acceleration`).
 
     The pose conversion and the objective run with the value checks off
     (:func:`depthnormal.disable_checks`): non-finite predictions show up in the returned
@@ -163,11 +175,16 @@ def training_step(
         (0, 4)
     """
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
-    disparities = disp_net(target)
+    with precision_context(precision, target.device):
+        disparities = disp_net(target)
+        pose_vec, logits = pose_net(target, sources)
+    if precision != "fp32":  # the objective computes in float32 whatever the networks did
+        disparities = [d.float() for d in disparities]
+        pose_vec = pose_vec.float()
+        logits = None if logits is None else [x.float() for x in logits]
     depths = [disparity_to_depth(d) for d in disparities]
     if normalize_depth:
         depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
-    pose_vec, logits = pose_net(target, sources)
     # The networks' outputs are not validated value by value: a diverging step must reach
     # the trainer's guard, which names the step and the term, and no check may stall a GPU.
     with disable_checks():
@@ -307,8 +324,8 @@ def train(
     disp_net.to(device)
     pose_net.to(device)
     params = [*disp_net.parameters(), *pose_net.parameters()]
-    optimizer = torch.optim.Adam(
-        params, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
+    optimizer = make_adam(
+        params, config.adam, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
     )
     if restored is not None:
         disp_net.load_state_dict(restored.disp_net)
@@ -328,9 +345,19 @@ def train(
         remove_stale_temporaries(out)
         save_config(out / "config.json", config)
     disp_net, pose_net = wrap(disp_net, world), wrap(pose_net, world)
+    prepare_networks([disp_net, pose_net], channels_last=config.channels_last, compile=config.compile)
     nets = {"disp_net": disp_net, "pose_net": pose_net}
-    objectives = {s: DepthNormalLoss(config.stage_objective(s)) for s in (1, 2)}
-    loader = DataLoader(train_set, batch_sampler=sampler, num_workers=config.num_workers, collate_fn=_collate)
+    objectives = {
+        s: compiled_objective(DepthNormalLoss(config.stage_objective(s)), config.compile) for s in (1, 2)
+    }
+    scaler = grad_scaler(config.precision, device)
+    loader = DataLoader(
+        train_set,
+        batch_sampler=sampler,
+        num_workers=config.num_workers,
+        collate_fn=_collate,
+        pin_memory=device.type == "cuda",  # pinned batches copy to the GPU asynchronously
+    )
     logger = RunLogger(
         out, enabled=rank == 0, resume=resume is not None, flush_every=config.log_every, start_step=step
     )
@@ -342,22 +369,38 @@ def train(
     started = time.perf_counter()
     try:
         for indices_batch in loader:
-            batch = {k: v.to(device) for k, v in indices_batch.items()}
+            batch = {k: v.to(device, non_blocking=True) for k, v in indices_batch.items()}
+            if config.channels_last:
+                batch["target"] = batch["target"].contiguous(memory_format=torch.channels_last)
             stage = 1 if step < config.stage1_steps else 2
             disp_net.train()
             pose_net.train()
             total, terms, predictions = training_step(
-                disp_net, pose_net, objectives[stage], batch, normalize_depth=config.normalize_depth
+                disp_net,
+                pose_net,
+                objectives[stage],
+                batch,
+                normalize_depth=config.normalize_depth,
+                precision=config.precision,
             )
             check_loss(step + 1, stage, total, terms, world)
             optimizer.zero_grad(set_to_none=True)
-            total.backward()
-            check_gradients(step + 1, stage, nets)
+            if scaler is None:
+                total.backward()
+            else:  # float16: scaled so that small gradients do not underflow, unscaled before use
+                scaler.scale(total).backward()
+                scaler.unscale_(optimizer)
+            if scaler is None:  # float16's scaler skips steps with non-finite gradients itself
+                check_gradients(step + 1, stage, nets)
             if config.max_grad_norm is not None:
                 torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
             for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
                 group["lr"] = learning_rate_at(config, step)
-            optimizer.step()
+            if scaler is None:
+                optimizer.step()
+            else:
+                scaler.step(optimizer)
+                scaler.update()
             step += 1
             losses.append(total.item())
             logger.log_step(step, stage, total, terms, time.perf_counter() - started)
