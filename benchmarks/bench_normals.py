@@ -25,14 +25,14 @@ from benchmarks.harness import machine, markdown_table, median_ms, peak_memory_m
 from depthnormal import depth_to_normal, normal_to_depth, plane_fit_normal
 
 
-def make_inputs(batch: int, height: int, width: int, seed: int = 0):
+def make_inputs(batch: int, height: int, width: int, seed: int = 0, device: str = "cpu"):
     g = torch.Generator().manual_seed(seed)
-    depth = 1.0 + 9.0 * torch.rand(batch, 1, height, width, generator=g)
-    image = torch.rand(batch, 3, height, width, generator=g)
+    depth = (1.0 + 9.0 * torch.rand(batch, 1, height, width, generator=g)).to(device)
+    image = torch.rand(batch, 3, height, width, generator=g).to(device)
     K = torch.tensor(
         [[0.58 * width, 0.0, width / 2 - 0.5], [0.0, 1.92 * height, height / 2 - 0.5], [0, 0, 1.0]]
     )
-    K = K.expand(batch, 3, 3).contiguous()
+    K = K.expand(batch, 3, 3).contiguous().to(device)
     normals = depth_to_normal(depth, K, image)
     return depth, image, K, normals
 
@@ -40,7 +40,7 @@ def make_inputs(batch: int, height: int, width: int, seed: int = 0):
 def cases(depth, image, K, normals) -> dict[str, tuple[Callable, tuple]]:
     """name -> (function of the differentiable inputs, differentiable inputs)."""
     copy_elems = (depth.numel() + image.numel() + normals.numel()) // 2  # read + write = forward bytes
-    source = torch.rand(copy_elems)
+    source = torch.rand(copy_elems, device=depth.device)
     return {
         "kornia depth_to_normals": (
             lambda d: kornia.geometry.depth.depth_to_normals(d, K),
@@ -64,9 +64,24 @@ def cases(depth, image, K, normals) -> dict[str, tuple[Callable, tuple]]:
     }
 
 
+def _synchronized(run, device: torch.device):
+    """``run`` followed by a wait for the GPU, so that times measure the work, not its launch."""
+    if device.type != "cuda":
+        return run
+
+    def timed():
+        run()
+        torch.cuda.synchronize(device)
+
+    return timed
+
+
 def _forward(fn, inputs):
-    with torch.no_grad():
-        return lambda: fn(*inputs)
+    def run():
+        with torch.no_grad():
+            return fn(*inputs)
+
+    return run
 
 
 def _forward_backward(fn, inputs):
@@ -96,12 +111,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-memory", action="store_true")
     parser.add_argument("--skip-plane-fit-compile", action="store_true")
     parser.add_argument("--memory-case", nargs=2, metavar=("NAME", "MODE"), help=argparse.SUPPRESS)
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (default: cpu; cuda: no memory column)")
     args = parser.parse_args(argv)
+    device = torch.device(args.device)
+    if device.type == "cuda":
+        args.no_memory = True  # the memory column measures the process's resident set (CPU)
     if args.memory_case:
         _memory_case(*args.memory_case, args.batch, args.height, args.width)
         return
 
-    inputs = make_inputs(args.batch, args.height, args.width)
+    inputs = make_inputs(args.batch, args.height, args.width, device=args.device)
     table = cases(*inputs)
     modes = ["eager"] if args.no_compile else ["eager", "compiled"]
     results: dict[tuple[str, str], dict[str, float]] = {}
@@ -111,8 +130,8 @@ def main(argv: list[str] | None = None) -> None:
                 continue
             f = torch.compile(fn, fullgraph=True, dynamic=False) if mode == "compiled" else fn
             results[(mode, name)] = {
-                "fwd": median_ms(_forward(f, diff_inputs), args.repeats),
-                "fwd+bwd": median_ms(_forward_backward(f, diff_inputs), args.repeats),
+                "fwd": median_ms(_synchronized(_forward(f, diff_inputs), device), args.repeats),
+                "fwd+bwd": median_ms(_synchronized(_forward_backward(f, diff_inputs), device), args.repeats),
             }
             print(f"  {mode:8s} {name:40s} {results[(mode, name)]}", file=sys.stderr, flush=True)
     if not args.no_memory:
@@ -146,7 +165,8 @@ def main(argv: list[str] | None = None) -> None:
         if "compiled" in modes:
             row.append(f"{r['fwd+bwd'] / base['compiled']['fwd+bwd']:.2f}" if mode == "compiled" else "")
         rows.append(row)
-    print(f"B={args.batch}, 1x{args.height}x{args.width}, float32, CPU ({machine()})\n")
+    where = f"CPU ({machine()})" if device.type == "cpu" else torch.cuda.get_device_name(device)
+    print(f"B={args.batch}, 1x{args.height}x{args.width}, float32, {where}\n")
     print(markdown_table(header, rows))
 
 
