@@ -76,11 +76,15 @@ def test_bad_options_stop_before_any_work(options, message, tiny_train, tmp_path
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        (["--frame-stride", "2"], "--frame-stride applies only to --data synthetic, not --data kitti"),
+        (
+            ["--frame-stride", "2"],
+            "--frame-stride applies only to --data synthetic and frames, not --data kitti",
+        ),
         (["--family", "room"], "--family applies only to --data synthetic, not --data kitti"),
         (
             ["--frame-stride", "1", "--train-sequences", "4"],
-            "--train-sequences, --frame-stride apply only to",
+            "--train-sequences applies only to --data synthetic; --frame-stride applies only to "
+            "--data synthetic and frames, not --data kitti",
         ),
     ],
 )
@@ -146,7 +150,7 @@ def test_a_config_file_holding_a_json_list_is_one_line(tmp_path, one_line_error)
 
 
 def test_options_that_apply_to_other_data_are_errors_in_the_configuration_too():
-    with pytest.raises(ValueError, match=r"^frame_stride applies only to data='synthetic', not data='kitti'"):
+    with pytest.raises(ValueError, match=r"^frame_stride applies only to data='synthetic' or 'frames', not data='kitti'"):
         TrainConfig(data="kitti", data_dir="prepared", frame_stride=2)
     with pytest.raises(ValueError, match=r"^data_dir applies only to data='kitti'"):
         TrainConfig(data_dir="prepared")

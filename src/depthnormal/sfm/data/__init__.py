@@ -4,6 +4,8 @@
 * :class:`KittiPrepared` / :class:`KittiPreparedEvaluation` -- its training snippets
   and validation ground truth;
 * :class:`KittiEigenTest` -- the Eigen test split with Velodyne depth and normals;
+* :class:`FrameFolder` / :class:`FrameFolderEvaluation` -- your own video as a folder
+  of frames: training snippets, and evaluation against your depth maps;
 * :func:`build_datasets` -- the training and validation sets of a
   :class:`~depthnormal.sfm.TrainConfig`;
 * :func:`size_batches` -- batches of one image size for evaluating sets of mixed sizes;
@@ -18,12 +20,16 @@ from depthnormal.formats import DataFileError
 from depthnormal.sfm.data._io import size_batches
 from depthnormal.sfm.data.build import build_datasets
 from depthnormal.sfm.data.eigen import EIGEN_TEST_SCENES, KittiEigenTest
+from depthnormal.sfm.data.frames import FrameFolder
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.data.prepare import PrepareSummary, prepare_kitti, projection_for_size
 from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation
 
 __all__ = [
     "EIGEN_TEST_SCENES",
     "DataFileError",
+    "FrameFolder",
+    "FrameFolderEvaluation",
     "KittiEigenTest",
     "KittiPrepared",
     "KittiPreparedEvaluation",
