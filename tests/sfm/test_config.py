@@ -50,7 +50,11 @@ def test_objective_must_be_an_objective_config():
 
 @pytest.mark.parametrize(
     ("field", "choices"),
-    [("data", ("synthetic", "kitti", "frames")), ("family", ("street", "room", "mixed")), ("device", ("cpu", "cuda"))],
+    [
+        ("data", ("synthetic", "kitti", "frames")),
+        ("family", ("street", "room", "mixed")),
+        ("device", ("cpu", "cuda")),
+    ],
 )
 def test_choice_fields_are_literals_checked_once(field, choices):
     hint = typing.get_type_hints(TrainConfig)[field]

@@ -150,7 +150,8 @@ def test_a_config_file_holding_a_json_list_is_one_line(tmp_path, one_line_error)
 
 
 def test_options_that_apply_to_other_data_are_errors_in_the_configuration_too():
-    with pytest.raises(ValueError, match=r"^frame_stride applies only to data='synthetic' or 'frames', not data='kitti'"):
+    frames_or_synthetic = r"^frame_stride applies only to data='synthetic' or 'frames', not data='kitti'"
+    with pytest.raises(ValueError, match=frames_or_synthetic):
         TrainConfig(data="kitti", data_dir="prepared", frame_stride=2)
     with pytest.raises(ValueError, match=r"^data_dir applies only to data='kitti'"):
         TrainConfig(data_dir="prepared")
