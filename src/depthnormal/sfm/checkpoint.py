@@ -196,23 +196,9 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     _check_format(p, state)
     if state["format"] == 2 and isinstance(state.get("rng"), dict):
         state["rng"] = converted_rng_state(state["rng"])
-    if state["format"] == 2 and isinstance(state.get("config"), dict):
-        state["config"] = _format2_config(state["config"])
     if isinstance(state.get("config"), dict):
         state["config"] = _with_added_fields(state["config"])
     return state
-
-
-def _format2_config(values: dict[str, Any]) -> dict[str, Any]:
-    """A format-2 configuration in the current layout, with the behavior it was trained with.
-
-    Format-2 runs predate ``ObjectiveConfig.smoothness_mixed``: their second-order
-    smoothness had no mixed terms.
-    """
-    values = dict(values)
-    if isinstance(values.get("objective"), dict):
-        values["objective"] = {"smoothness_mixed": False, **values["objective"]}
-    return values
 
 
 #: The fields added to TrainConfig since format 2 -- the frames data and the speed options --
@@ -229,11 +215,18 @@ _ADDED_FIELDS = {
 }
 
 
+#: The same for ObjectiveConfig: runs before ``smoothness_mixed`` smoothed without the mixed terms.
+_ADDED_OBJECTIVE_FIELDS = {"smoothness_mixed": False}
+
+
 def _with_added_fields(values: dict[str, Any]) -> dict[str, Any]:
-    """A configuration written before the newer fields, with those at their defaults."""
-    if "data" not in values or all(name in values for name in _ADDED_FIELDS):
+    """A configuration written before the newer fields, with those at the values its run used."""
+    if "data" not in values:
         return values
-    return {**_ADDED_FIELDS, **values}
+    values = {**_ADDED_FIELDS, **values}
+    if isinstance(values.get("objective"), dict):
+        values["objective"] = {**_ADDED_OBJECTIVE_FIELDS, **values["objective"]}
+    return values
 
 
 def _numpy_arrays_allowed() -> Any:
@@ -350,8 +343,6 @@ def load_config(path: str | os.PathLike[str]) -> TrainConfig:
             f"{p} is not a depthnormal config.json (it holds a JSON {type(record).__name__}, not an object)"
         )
     _check_format(p, record)
-    if record["format"] == 2:
-        record = _format2_config(record)
     record = _with_added_fields(record)
     try:
         return TrainConfig.from_dict({k: v for k, v in record.items() if k not in _HEADER})
