@@ -173,6 +173,12 @@ _HOLES_HINT = (
 )
 
 
+def check_finite_where(x: Tensor, name: str, valid: Tensor) -> None:
+    """Raise ``ValueError`` if ``x`` holds NaN or inf where the bool ``valid`` is true (a value check)."""
+    if checks_enabled() and not bool((torch.isfinite(x.detach()) | ~valid).all()):
+        raise ValueError(f"{name} must be finite where valid is true, got NaN or inf values")
+
+
 def check_depth_valid(
     depth: object, valid: object, name: str = "depth", *, min_size: int = 1
 ) -> tuple[Tensor, Tensor | None]:

@@ -49,11 +49,11 @@ from depthnormal._checks import (
     check_alpha,
     check_choice,
     check_depth_valid,
+    check_finite_where,
     check_intrinsics,
     check_like,
     check_number,
     check_positive_int,
-    checks_enabled,
 )
 from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.geometry._stencil import (
@@ -244,8 +244,7 @@ def normal_to_depth(
     d = depth.to(dtype)
     n = (normals.detach() if detach_normals else normals).to(dtype)
     if valid is not None:
-        if checks_enabled() and not bool(torch.isfinite(n.detach()).logical_or(~valid).all()):
-            raise ValueError("normals must be finite where valid is true, got NaN or inf values")
+        check_finite_where(n, "normals", valid)
         # Holes are never read; finite stand-ins keep the masked-out arithmetic finite.
         d = torch.where(valid, d, torch.ones_like(d))
         n = torch.where(valid, n, torch.zeros_like(n))
