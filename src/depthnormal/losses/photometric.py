@@ -7,17 +7,18 @@ and :math:`M` the explainability mask. The absolute difference is averaged over
 channels. As a documented extension (Godard et al., 2017), ``ssim_weight = w``
 mixes in structural dissimilarity:
 :math:`(1 - w)\,|I_t - \hat I_s| + w\,(1 - \mathrm{SSIM}(I_t, \hat I_s)) / 2`,
-with Kornia's 3x3 Gaussian-window SSIM; ``w = 0`` (the default) is the paper.
+with the 3x3 Gaussian-window SSIM map of ``kornia.metrics.ssim`` (the same map,
+its five local moments filtered in one pass); ``w = 0`` (the default) is the paper.
 """
 
 from __future__ import annotations
 
-import kornia
 from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask, check_number
 from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
+from depthnormal.losses._ssim import ssim_map
 
 __all__ = ["PhotometricLoss", "photometric_error", "photometric_loss"]
 
@@ -52,7 +53,7 @@ def _photometric_error(prediction: Tensor, target: Tensor, ssim_weight: float) -
     l1 = (prediction - target).abs().mean(dim=1, keepdim=True)
     if ssim_weight == 0.0:
         return l1
-    ssim = kornia.metrics.ssim(prediction, target, window_size=3).mean(dim=1, keepdim=True)
+    ssim = ssim_map(prediction, target).mean(dim=1, keepdim=True)
     return (1.0 - ssim_weight) * l1 + ssim_weight * (1.0 - ssim).clamp(0.0, 2.0) / 2.0
 
 
