@@ -6,8 +6,10 @@ first principles so that tests compare the library against an outside truth.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import traceback
+from collections.abc import Callable, Iterator
 
 import torch
 from torch import Tensor
@@ -138,3 +140,29 @@ def step_scene(contrast: float = 0.8, noise: float = 0.02):
     image = (base + noise * torch.rand(1, 3, h, w, generator=g)).clamp(0, 1).double()
     truth = torch.where(cols < edge, left_n.view(1, 3, 1, 1), right_n.view(1, 3, 1, 1))
     return depth, image, K, truth.expand(1, 3, h, w), edge
+
+
+# Every way a tensor value reaches Python: each one waits for a GPU stream to finish.
+HOST_READS = ("item", "tolist", "numpy", "cpu", "__bool__", "__float__", "__int__", "__index__")
+
+
+@contextlib.contextmanager
+def counting_host_reads(stacks: bool = False) -> Iterator[list]:
+    """Record every host read of a tensor value: its method name, or ``(name, stack)`` with ``stacks``."""
+    reads: list = []
+    originals = {name: getattr(torch.Tensor, name) for name in HOST_READS}
+
+    def spy(name):
+        def method(self, *args, **kwargs):
+            reads.append((name, traceback.extract_stack()) if stacks else name)
+            return originals[name](self, *args, **kwargs)
+
+        return method
+
+    try:
+        for name in HOST_READS:
+            setattr(torch.Tensor, name, spy(name))
+        yield reads
+    finally:
+        for name, original in originals.items():
+            setattr(torch.Tensor, name, original)

@@ -1,39 +1,12 @@
 """The value-check switch: with it off, no core op reads a tensor value on the host."""
 
-import contextlib
-
 import pytest
 import torch
 import torch.nn.functional as F
-from helpers import intrinsics, textured_plane_view
+from helpers import counting_host_reads, intrinsics, textured_plane_view
 
 import depthnormal as dn
 from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
-
-# Every way a tensor value reaches Python: each one waits for a GPU stream to finish.
-HOST_READS = ("item", "tolist", "numpy", "cpu", "__bool__", "__float__", "__int__", "__index__")
-
-
-@contextlib.contextmanager
-def counting_host_reads():
-    reads: list[str] = []
-    originals = {name: getattr(torch.Tensor, name) for name in HOST_READS}
-
-    def spy(name):
-        def method(self, *args, **kwargs):
-            reads.append(name)
-            return originals[name](self, *args, **kwargs)
-
-        return method
-
-    try:
-        for name in HOST_READS:
-            setattr(torch.Tensor, name, spy(name))
-        yield reads
-    finally:
-        for name, original in originals.items():
-            setattr(torch.Tensor, name, original)
-
 
 H, W = 24, 32
 K = intrinsics(30.0, 30.0, 15.5, 11.5, torch.float32)

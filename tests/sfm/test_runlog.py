@@ -1,17 +1,15 @@
-import torch
-
 from depthnormal.losses import TERMS
 from depthnormal.sfm.runlog import RunLogger
 
 
 def test_a_resumed_log_appends_below_one_header(tmp_path):
-    terms = {name: torch.tensor(0.25) for name in TERMS}
+    terms = [0.25] * len(TERMS)
     first = RunLogger(tmp_path, enabled=True, resume=False)
-    first.log_step(1, 1, torch.tensor(1.25), terms, 0.5)
+    first.log_step(1, 1, 1.25, terms, 0.5)
     first.log_validation(1, {"abs_rel": 0.5, "a1": 0.25})
     first.close()
     again = RunLogger(tmp_path, enabled=True, resume=True)
-    again.log_step(2, 2, torch.tensor(1.0), terms, 1.0)
+    again.log_step(2, 2, 1.0, terms, 1.0)
     again.log_validation(2, {"abs_rel": 0.4, "a1": 0.3})
     again.close()
     rows = (tmp_path / "train.csv").read_text().splitlines()
@@ -25,7 +23,7 @@ def test_a_resumed_log_appends_below_one_header(tmp_path):
 
 def test_other_ranks_write_nothing(tmp_path):
     logger = RunLogger(tmp_path, enabled=False, resume=False)
-    logger.log_step(1, 1, torch.tensor(1.0), {name: torch.tensor(0.0) for name in TERMS}, 0.0)
+    logger.log_step(1, 1, 1.0, [0.0] * len(TERMS), 0.0)
     logger.log_validation(1, {"abs_rel": 0.5})
     logger.close()
     assert list(tmp_path.iterdir()) == []

@@ -1,4 +1,5 @@
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ from depthnormal.sfm import (
     training_step,
 )
 from depthnormal.sfm import trainer as trainer_module
-from depthnormal.sfm.guard import check_loss
+from depthnormal.sfm.pending import PendingSteps
 
 
 def test_smoke_run_lowers_the_loss_and_writes_its_outputs(tiny, tmp_path):
@@ -131,5 +132,9 @@ def test_a_network_that_outputs_nan_is_reported_by_the_guard_not_by_an_input_che
     batch = {**images, "intrinsics": K[None]}
     total, terms, _ = training_step(disp_net, pose_net, DepthNormalLoss(), batch)
     assert not bool(torch.isfinite(total))
-    with pytest.raises(TrainingDivergedError, match=r"step 7 \(stage 2\): loss term"):
-        check_loss(7, 2, total, terms)
+    pending = PendingSteps(["disp_net"])
+    pending.record(7, 2, total, terms, None, seconds=0.0)
+    steps, error = pending.drain()
+    assert steps == []
+    assert isinstance(error, TrainingDivergedError)
+    assert re.match(r"step 7 \(stage 2\): loss term '\w+' is nan$", str(error)), str(error)

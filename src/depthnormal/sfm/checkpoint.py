@@ -212,6 +212,8 @@ _ADDED_FIELDS = {
     "channels_last": False,
     "compile": False,
     "adam": "for-loop",
+    "lr_decay_steps": 0,
+    "lr_decay_factor": 0.1,
 }
 
 

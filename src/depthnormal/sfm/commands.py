@@ -24,7 +24,8 @@ from typing import Any, Literal
 
 from depthnormal.sfm.argtypes import positive_int
 from depthnormal.sfm.checkpoint import load_config
-from depthnormal.sfm.config import DATA_FIELDS, QUICK, RECIPES, TrainConfig
+from depthnormal.sfm.config import QUICK, RECIPES, TrainConfig
+from depthnormal.sfm.config_checks import DATA_FIELDS
 from depthnormal.sfm.data.prepare import ImageFormat
 from depthnormal.sfm.distributed import process_rank
 from depthnormal.sfm.evaluate_command import add_evaluate

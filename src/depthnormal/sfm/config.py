@@ -28,16 +28,12 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import functools
-import typing
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from depthnormal._checks import check_sequence_length
 from depthnormal.losses.objective import ObjectiveConfig
 from depthnormal.sfm.acceleration import AdamImplementation, Precision
-from depthnormal.sfm.calibration import parse_intrinsics
-from depthnormal.sfm.models import check_image_size
+from depthnormal.sfm.config_checks import check_train_config
 
 #: Where the training snippets come from: the built-in synthetic scenes, KITTI prepared data or a
 #: folder of your own video's frames.
@@ -105,6 +101,9 @@ class TrainConfig:
         warmup_steps: steps over which the learning rate rises linearly from
             ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none; Goyal et
             al., 2017); see :func:`~depthnormal.sfm.learning_rate_at`.
+        lr_decay_steps: the run's last this many steps use ``learning_rate *
+            lr_decay_factor`` (a step decay, as in Godard et al., 2019; 0: none).
+        lr_decay_factor: the factor of those steps, in ``(0, 1]``.
         max_grad_norm: clip the global gradient norm of both networks to this
             value before each step (None: no clipping).
         stage1_steps: steps with the Eq. 7 objective.
@@ -131,7 +130,7 @@ class TrainConfig:
         adam: Adam's implementation: ``"for-loop"``, ``"foreach"`` or ``"fused"`` (the
             same update).
 
-    :data:`DATA_FIELDS` names the data each data-specific field applies to
+    :data:`~depthnormal.sfm.config_checks.DATA_FIELDS` names the data each data-specific field applies to
     (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
     to the synthetic scenes, ``frame_stride`` to them and to frames, ``data_dir`` to
     KITTI and frames, ``intrinsics``, ``calibration``, ``frame_strides`` and
@@ -178,6 +177,8 @@ class TrainConfig:
     beta2: float = 0.999
     adam_eps: float = 1e-8
     warmup_steps: int = 0
+    lr_decay_steps: int = 0
+    lr_decay_factor: float = 0.1
     max_grad_norm: float | None = None
     stage1_steps: int = 1800
     stage2_steps: int = 600
@@ -198,75 +199,9 @@ class TrainConfig:
     adam: AdamImplementation = "for-loop"
 
     def __post_init__(self) -> None:
-        for name, choices in _choices().items():
-            if getattr(self, name) not in choices:
-                raise ValueError(f"{name} must be one of {choices}, got {getattr(self, name)!r}")
-        if self.data != "synthetic" and not self.data_dir:
-            what = (
-                "the root written by depthnormal prepare-kitti"
-                if self.data == "kitti"
-                else "the frames folder"
-            )
-            raise ValueError(f"data={self.data!r} needs data_dir ({what})")
         if self.frame_strides is not None:  # JSON gives a list; a tuple keeps the configuration comparable
             object.__setattr__(self, "frame_strides", tuple(self.frame_strides))
-        for name, sources in DATA_FIELDS.items():
-            if self.data not in sources and getattr(self, name) != _FIELD_DEFAULTS[name]:
-                raise ValueError(
-                    f"{name} applies only to {_data_list(sources)}, not data={self.data!r} (got "
-                    f"{name}={getattr(self, name)!r}): leave it at the default"
-                )
-        if self.data == "frames":
-            self._check_frames_fields()
-        check_image_size(self.height, self.width)
-        check_sequence_length(self.sequence_length)
-        for name in ("batch_size", "train_sequences", "frames_per_sequence", "frame_stride"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.stage1_steps < 0 or self.stage2_steps < 0 or self.stage1_steps + self.stage2_steps == 0:
-            raise ValueError(
-                f"stage1_steps and stage2_steps must be >= 0 and not both 0, "
-                f"got {self.stage1_steps} and {self.stage2_steps}"
-            )
-        for name in ("net_width", "learning_rate", "translation_scale"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in _NON_NEGATIVE:
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.log_every < 1:
-            raise ValueError(f"log_every must be >= 1, got {self.log_every}")
-        if not 0 <= self.beta1 < 1 or not 0 <= self.beta2 < 1:
-            raise ValueError(f"beta1 and beta2 must lie in [0, 1), got {self.beta1} and {self.beta2}")
-        if not self.adam_eps > 0:
-            raise ValueError(f"adam_eps must be positive, got {self.adam_eps}")
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise ValueError(f"max_minutes must be positive or None, got {self.max_minutes}")
-        if self.max_grad_norm is not None and not self.max_grad_norm > 0:
-            raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
-        if not isinstance(self.objective, ObjectiveConfig):
-            raise TypeError(
-                f"objective must be an ObjectiveConfig, got {type(self.objective).__name__} "
-                "(TrainConfig.from_dict builds one from a dict)"
-            )
-
-    def _check_frames_fields(self) -> None:
-        if self.intrinsics is not None and self.calibration is not None:
-            raise ValueError("give intrinsics or calibration, not both")
-        if self.intrinsics is not None:
-            parse_intrinsics(self.intrinsics)
-        if self.frame_strides is not None:
-            strides = self.frame_strides
-            if not strides or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in strides):
-                raise ValueError(f"frame_strides must be positive integers, got {strides}")
-            if len(set(strides)) != len(strides):
-                raise ValueError(f"frame_strides must be distinct, got {strides}")
-            if self.frame_stride != 1:
-                raise ValueError("give frame_stride or frame_strides, not both")
-        if self.static_threshold is not None and not (0 <= self.static_threshold < float("inf")):
-            raise ValueError(
-                f"static_threshold must be a finite number >= 0 or None, got {self.static_threshold}"
-            )
+        check_train_config(self)
 
     @property
     def snippet_strides(self) -> tuple[int, ...]:
@@ -357,54 +292,6 @@ def _check_keys(what: str, values: dict[str, Any], cls: type) -> None:
     missing = [name for name in known if name not in values]
     if missing:
         raise ValueError(f"{what} options missing: {missing}")
-
-
-#: The data each data-specific field applies to; with other data it must stay at its default.
-DATA_FIELDS: dict[str, tuple[str, ...]] = {
-    "family": ("synthetic",),
-    "train_sequences": ("synthetic",),
-    "val_sequences": ("synthetic",),
-    "frames_per_sequence": ("synthetic",),
-    "frame_stride": ("synthetic", "frames"),
-    "data_dir": ("kitti", "frames"),
-    "intrinsics": ("frames",),
-    "calibration": ("frames",),
-    "frame_strides": ("frames",),
-    "static_threshold": ("frames",),
-}
-
-#: The fields that only the synthetic scenes use.
-SYNTHETIC_ONLY = tuple(name for name, sources in DATA_FIELDS.items() if sources == ("synthetic",))
-
-
-def _data_list(sources: tuple[str, ...]) -> str:
-    """``data='kitti'`` or ``data='kitti' or 'frames'``."""
-    return "data=" + " or ".join(repr(s) for s in sources)
-
-
-# Counts and intervals that may be 0 but not negative.
-_NON_NEGATIVE = (
-    "val_sequences",
-    "warmup_steps",
-    "seed",
-    "val_every",
-    "val_batches",
-    "preview_every",
-    "checkpoint_every",
-    "num_workers",
-)
-_FIELD_DEFAULTS = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
-
-
-@functools.cache
-def _choices() -> dict[str, tuple[Any, ...]]:
-    """The allowed values of each :data:`typing.Literal` field of :class:`TrainConfig`."""
-    hints = typing.get_type_hints(TrainConfig)
-    return {
-        f.name: typing.get_args(hints[f.name])
-        for f in dataclasses.fields(TrainConfig)
-        if typing.get_origin(hints[f.name]) is Literal
-    }
 
 
 #: The defaults: width-0.25 networks at 64 x 208 on the synthetic street scenes, learning

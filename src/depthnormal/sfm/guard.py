@@ -1,15 +1,15 @@
 """The divergence guard of the trainer: loss terms, gradients and weights must stay finite.
 
-:func:`check_loss` runs on every step's loss terms before the backward pass (under
-``torchrun``, a non-finite term on any process stops every process),
-:func:`check_gradients` on both networks' gradients before the update, and
-:func:`check_weights` before anything outside the training step uses the weights
-(validation, previews, checkpoints), :class:`FiniteOutputs` on the depth
-network's predictions during validation, and :func:`check_outputs` on both
-networks' predictions for the step's batch before a checkpoint is written, so that
-a checkpoint the guard lets through holds a network that still predicts finite
-values. The training step runs the objective with
-the library's value checks off (:func:`depthnormal.disable_checks`), so these
+Every step's loss terms and both networks' gradient norms (after the backward
+pass, before the update) are recorded on the device and read in batches
+(:class:`~depthnormal.sfm.pending.PendingSteps`, which names the first step whose
+term or gradient is not finite); :func:`check_weights` runs before anything
+outside the training step uses the weights (validation, previews, checkpoints),
+:class:`FiniteOutputs` on the depth network's predictions during validation, and
+:func:`check_outputs` on both networks' predictions for the step's batch before a
+checkpoint is written, so that a checkpoint the guard lets through holds a
+network that still predicts finite values. The training step runs the objective
+with the library's value checks off (:func:`depthnormal.disable_checks`), so these
 checks, which name the step and the term, are the ones that fire.
 """
 
@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor, nn
-
-from depthnormal.sfm.distributed import any_rank
 
 
 class TrainingDivergedError(RuntimeError):
@@ -35,21 +33,6 @@ class TrainingDivergedError(RuntimeError):
     """
 
 
-def check_loss(step: int, stage: int, total: Tensor, terms: dict[str, Tensor], world_size: int = 1) -> None:
-    """Raise :class:`TrainingDivergedError` when a loss term is not finite (on any process)."""
-    named = {**terms, "total": total}
-    finite = torch.isfinite(torch.stack([v.detach().float().reshape(()) for v in named.values()]))
-    bad = not bool(finite.all())
-    if not any_rank(bad, world_size, total.device):
-        return
-    if not bad:
-        raise TrainingDivergedError(
-            f"step {step} (stage {stage}): a loss term is not finite on another process"
-        )
-    name = next(n for n, ok in zip(named, finite.tolist(), strict=True) if not ok)
-    raise TrainingDivergedError(f"step {step} (stage {stage}): loss term {name!r} is {named[name].item()}")
-
-
 def _norm(tensors: list[Tensor]) -> Tensor:
     """The 2-norm of all ``tensors`` together (non-finite when any value is), in few kernels."""
     if not tensors:
@@ -62,19 +45,16 @@ def _norm(tensors: list[Tensor]) -> Tensor:
     )
 
 
-def check_gradients(step: int, stage: int, nets: dict[str, nn.Module]) -> None:
-    """Raise :class:`TrainingDivergedError` when a network's gradient is not finite (after DDP's average)."""
-    norms = {
-        name: _norm([q.grad for q in net.parameters() if q.grad is not None]) for name, net in nets.items()
-    }
-    finite = torch.isfinite(torch.stack(list(norms.values())))
-    if bool(finite.all()):
-        return
-    name = next(n for n, ok in zip(norms, finite.tolist(), strict=True) if not ok)
-    raise TrainingDivergedError(
-        f"step {step} (stage {stage}): the gradient of {name} is {norms[name].item()} "
-        "(every loss term finite)"
-    )
+def gradient_norm(net: nn.Module) -> Tensor:
+    """The 2-norm of ``net``'s gradients together, on their device: not finite when any gradient is.
+
+    Example:
+        >>> net = nn.Linear(3, 1)
+        >>> net(torch.ones(1, 3)).sum().backward()
+        >>> float(gradient_norm(net)) == float(torch.cat([net.weight.grad.flatten(), net.bias.grad]).norm())
+        True
+    """
+    return _norm([q.grad for q in net.parameters() if q.grad is not None])
 
 
 def check_weights(step: int, stage: int, nets: dict[str, nn.Module]) -> None:

@@ -15,10 +15,9 @@ from __future__ import annotations
 
 import csv
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-from torch import Tensor
 
 from depthnormal.losses.objective import TERMS
 
@@ -35,11 +34,10 @@ class RunLogger:
             (None: none are).
 
     Example:
-        >>> import tempfile, pathlib, torch
+        >>> import tempfile, pathlib
         >>> with tempfile.TemporaryDirectory() as d:
         ...     logger = RunLogger(pathlib.Path(d), enabled=True, resume=False)
-        ...     terms = {name: torch.tensor(0.5) for name in TERMS}
-        ...     logger.log_step(1, 1, torch.tensor(2.5), terms, seconds=0.1)
+        ...     logger.log_step(1, 1, 2.5, [0.5] * len(TERMS), seconds=0.1)
         ...     logger.close()
         ...     print((pathlib.Path(d) / "train.csv").read_text().splitlines()[1])
         1,1,2.5,0.5,0.5,0.5,0.5,0.5,0.100
@@ -71,13 +69,11 @@ class RunLogger:
         except ImportError:
             self._tb = None
 
-    def log_step(
-        self, step: int, stage: int, total: Tensor, terms: dict[str, Tensor], seconds: float
-    ) -> None:
-        """One row of ``train.csv``: the step's total loss and its terms."""
+    def log_step(self, step: int, stage: int, total: float, terms: Sequence[float], seconds: float) -> None:
+        """One row of ``train.csv``: the step's total loss and its terms (in the order of ``TERMS``)."""
         if not self.enabled:
             return
-        values = [total.item(), *(terms[name].item() for name in TERMS)]
+        values = [total, *terms]
         self._train.writerow([step, stage, *(f"{v:.9g}" for v in values), f"{seconds:.3f}"])
         if step % self.flush_every == 0:
             self._train_file.flush()

@@ -42,26 +42,15 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import torch
-from torch import Tensor, nn
+from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
-from depthnormal._checks import disable_checks
-from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
-from depthnormal.sfm.acceleration import (
-    Precision,
-    compiled_objective,
-    grad_scaler,
-    make_adam,
-    precision_context,
-    prepare_networks,
-)
+from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
 from depthnormal.sfm.checkpoint import remove_stale_temporaries, save_checkpoint, save_config
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.build import build_datasets
@@ -70,18 +59,18 @@ from depthnormal.sfm.evaluate import evaluate_dataset
 from depthnormal.sfm.guard import (
     FiniteOutputs,
     TrainingDivergedError,
-    check_gradients,
-    check_loss,
     check_outputs,
     check_weights,
 )
-from depthnormal.sfm.models import DispNet, PoseExpNet, disparity_to_depth
+from depthnormal.sfm.models import DispNet, PoseExpNet
+from depthnormal.sfm.pending import PendingSteps
 from depthnormal.sfm.preflight import require_pillow, resumable_checkpoint, run_device
 from depthnormal.sfm.preview import training_preview
 from depthnormal.sfm.rng import capture_rng_state, restore_rng_state
 from depthnormal.sfm.rundir import check_run_dir, clear_run, same_run
 from depthnormal.sfm.runlog import RunLogger, progress_bar
 from depthnormal.sfm.sampler import StepBatchSampler
+from depthnormal.sfm.step import build_models, collate, learning_rate_at, read_pending, training_step
 
 
 @dataclass
@@ -113,105 +102,6 @@ class TrainResult:
     seconds: float
     disp_net: DispNet
     pose_net: PoseExpNet
-
-
-def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
-    """The two networks of a run, initialized from ``config.seed``.
-
-    Example:
-        >>> disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
-        >>> disp_net.width, pose_net.num_sources, pose_net.explainability
-        (0.125, 2, True)
-    """
-    torch.manual_seed(config.seed)
-    disp = DispNet(width=config.net_width)
-    pose = PoseExpNet(
-        num_sources=config.sequence_length - 1,
-        width=config.net_width,
-        explainability=config.explainability,
-        translation_scale=config.translation_scale,
-    )
-    return disp, pose
-
-
-def training_step(
-    disp_net: nn.Module,
-    pose_net: nn.Module,
-    objective: DepthNormalLoss,
-    batch: dict[str, Tensor],
-    *,
-    normalize_depth: bool = False,
-    precision: Precision = "fp32",
-) -> tuple[Tensor, dict[str, Tensor], dict[str, Any]]:
-    """One forward pass of both networks and the objective (no backward pass, no update).
-
-    Args:
-        disp_net: the depth network.
-        pose_net: the pose and explainability network.
-        objective: the stage's objective.
-        batch: ``target`` ``(B, 3, H, W)``, ``sources`` ``(B, S, 3, H, W)`` and
-            ``intrinsics`` ``(B, 3, 3)``.
-        normalize_depth: divide each depth map by its per-image mean first (see
-            :class:`~depthnormal.sfm.TrainConfig`).
-        precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"`` to run the networks under
-            autocast; their outputs are cast to float32 before the objective
-            (:mod:`depthnormal.sfm.acceleration`).
-
-    The pose conversion and the objective run with the value checks off
-    (:func:`depthnormal.disable_checks`): non-finite predictions show up in the returned
-    terms, which :func:`train` checks at every step.
-
-    Returns:
-        ``(total, terms, predictions)``: the total loss, its named terms, and the
-        predictions (``depths``, finest first; ``logits``; ``pose_vec``) for previews.
-
-    Example:
-        >>> disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
-        >>> K = torch.tensor([[30.0, 0.0, 35.5], [0.0, 30.0, 11.5], [0.0, 0.0, 1.0]])
-        >>> batch = {"target": torch.rand(1, 3, 24, 72), "sources": torch.rand(1, 2, 3, 24, 72),
-        ...          "intrinsics": K[None]}
-        >>> total, terms, predictions = training_step(disp_net, pose_net, DepthNormalLoss(), batch)
-        >>> total.dim(), len(predictions["depths"])
-        (0, 4)
-    """
-    target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
-    with precision_context(precision, target.device):
-        disparities = disp_net(target)
-        pose_vec, logits = pose_net(target, sources)
-    if precision != "fp32":  # the objective computes in float32 whatever the networks did
-        disparities = [d.float() for d in disparities]
-        pose_vec = pose_vec.float()
-        logits = None if logits is None else [x.float() for x in logits]
-    depths = [disparity_to_depth(d) for d in disparities]
-    if normalize_depth:
-        depths = [d / d.mean(dim=(-2, -1), keepdim=True) for d in depths]
-    # The networks' outputs are not validated value by value: a diverging step must reach
-    # the trainer's guard, which names the step and the term, and no check may stall a GPU.
-    with disable_checks():
-        poses = pose_vec_to_matrix(pose_vec, "euler")
-        total, terms = objective(target, sources, depths, poses, intrinsics, logits)
-    return total, terms, {"depths": depths, "logits": logits, "pose_vec": pose_vec}
-
-
-def learning_rate_at(config: TrainConfig, step: int) -> float:
-    """The learning rate of the step after ``step`` completed ones (linear warm-up, then constant).
-
-    Example:
-        >>> config = TrainConfig(learning_rate=1e-3, warmup_steps=4)
-        >>> [learning_rate_at(config, s) for s in (0, 1, 3, 4, 100)]
-        [0.00025, 0.0005, 0.001, 0.001, 0.001]
-    """
-    if step >= config.warmup_steps:
-        return config.learning_rate
-    return config.learning_rate * (step + 1) / config.warmup_steps
-
-
-def _collate(items: Sequence[dict[str, Tensor]]) -> dict[str, Tensor]:
-    return {
-        key: torch.stack([item[key] for item in items])
-        for key in items[0]
-        if isinstance(items[0][key], Tensor)
-    }
 
 
 def _validate(
@@ -355,7 +245,7 @@ def train(
         train_set,
         batch_sampler=sampler,
         num_workers=config.num_workers,
-        collate_fn=_collate,
+        collate_fn=collate,
         pin_memory=device.type == "cuda",  # pinned batches copy to the GPU asynchronously
     )
     logger = RunLogger(
@@ -366,7 +256,12 @@ def train(
     validation: dict[str, float] = {}
     stopped_early = False
     kept = step if own_run else None  # the step of the checkpoint in out_dir
+    pending = PendingSteps(list(nets), world)
     started = time.perf_counter()
+
+    def clock() -> float:
+        return time.perf_counter() - started
+
     try:
         for indices_batch in loader:
             batch = {k: v.to(device, non_blocking=True) for k, v in indices_batch.items()}
@@ -383,15 +278,15 @@ def train(
                 normalize_depth=config.normalize_depth,
                 precision=config.precision,
             )
-            check_loss(step + 1, stage, total, terms, world)
             optimizer.zero_grad(set_to_none=True)
             if scaler is None:
                 total.backward()
             else:  # float16: scaled so that small gradients do not underflow, unscaled before use
                 scaler.scale(total).backward()
                 scaler.unscale_(optimizer)
-            if scaler is None:  # float16's scaler skips steps with non-finite gradients itself
-                check_gradients(step + 1, stage, nets)
+            # Recorded on the device, read every log_every steps: no host sync in the step.
+            # float16's scaler skips steps with non-finite gradients itself.
+            pending.record(step + 1, stage, total, terms, nets if scaler is None else None, clock())
             if config.max_grad_norm is not None:
                 torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
             for group in optimizer.param_groups:  # a function of the step alone, so resuming is exact
@@ -402,12 +297,8 @@ def train(
                 scaler.step(optimizer)
                 scaler.update()
             step += 1
-            losses.append(total.item())
-            logger.log_step(step, stage, total, terms, time.perf_counter() - started)
             if bar is not None:
                 bar.update(1)
-                if step % config.log_every == 0:
-                    bar.set_postfix(stage=stage, loss=f"{total.item():.4f}")
             finished = step == config.total_steps
             over_budget = (
                 config.max_minutes is not None and (time.perf_counter() - started) > 60 * config.max_minutes
@@ -416,6 +307,8 @@ def train(
             validate = val_set is not None and ((config.val_every and step % config.val_every == 0) or end)
             preview = (config.preview_every and step % config.preview_every == 0) or end
             save = (config.checkpoint_every and step % config.checkpoint_every == 0) or end
+            if validate or preview or save or end or step % config.log_every == 0:
+                read_pending(pending, logger, losses, bar)  # raises for the first non-finite step
             if validate or preview or save:  # nothing may see weights the update made non-finite
                 check_weights(step, stage, nets)
             if rank == 0:
