@@ -13,8 +13,10 @@ update. The baseline step uses the Eq. 7 objective (no d-n layers, the Zhou et
 al. baseline and our stage 1); the full step uses Eq. 9 (the paper's model,
 stage 2). Every variant -- a combination of the trainer's speed options
 (:mod:`depthnormal.sfm.acceleration`) -- runs in this process on the same batch,
-with its own copy of the same initial networks; steps are interleaved over
-variants and objectives so that drift hits all alike. The table gives median
+with its own copy of the same initial networks; turns of a few steps (one
+untimed, then ``--steps-per-turn`` timed, as in training, where a variant's steps
+follow each other) are interleaved over variants and objectives so that drift
+hits all alike. The table gives median
 times, each variant's ratio to today's eager float32 baseline step, the d-n
 overhead (full / baseline within the variant) and, for compiled variants, the
 compilation time of the first steps (not in the medians).
@@ -115,6 +117,12 @@ def main(argv: list[str] | None = None) -> None:
         "--recipe", choices=sorted(RECIPES), default="paper", help="objective of this recipe (default: paper)"
     )
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument(
+        "--steps-per-turn",
+        type=int,
+        default=2,
+        help="timed steps per variant and stage in a repeat (default: 2)",
+    )
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default: cpu)")
     parser.add_argument(
         "--variants",
@@ -152,7 +160,10 @@ def main(argv: list[str] | None = None) -> None:
     for _ in range(args.repeats):
         for name, variant in variants.items():
             for stage in (1, 2):
-                times[(name, stage)].append(variant.step(stage))
+                # Training runs one variant's steps back to back: the first step of a turn warms
+                # the caches the other variants evicted, and only the steps after it are timed.
+                turn = [variant.step(stage) for _ in range(1 + args.steps_per_turn)]
+                times[(name, stage)].extend(turn[1:])
         print(f"  repeat done: {[round(1e3 * t[-1]) for t in times.values()]}", file=sys.stderr, flush=True)
     medians = {key: 1e3 * statistics.median(t) for key, t in times.items()}
     reference = medians[("eager fp32", 1)]
@@ -175,7 +186,8 @@ def main(argv: list[str] | None = None) -> None:
     where = machine() if device.type == "cpu" else torch.cuda.get_device_name(device)
     print(
         f"B={args.batch}, {args.height}x{args.width}, net width {args.net_width} ({params:,} parameters), "
-        f"{args.recipe} objective, {args.repeats} interleaved repeats, {device.type} ({where})\n"
+        f"{args.recipe} objective, {args.repeats} interleaved repeats of {args.steps_per_turn} timed steps, "
+        f"{device.type} ({where})\n"
     )
     header = [
         "variant",
