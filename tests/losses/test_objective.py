@@ -226,3 +226,40 @@ def test_baseline_smoothness_is_zhou_et_al_second_order_with_mixed_terms():
         target, sources, depths, poses, K
     )
     assert float(plain["smoothness"]) < 0.9 * expected
+
+
+@pytest.mark.parametrize("depth_normal", [False, True], ids=["Eq. 7", "Eq. 9"])
+def test_photometric_and_gradient_terms_are_sums_of_per_source_means(depth_normal):
+    """A literal loop over scales and source views, with per-view masks and valid pixels."""
+    from depthnormal import depth_to_normal, inverse_warp, normal_to_depth, scale_intrinsics
+    from depthnormal.losses import gradient_matching_loss, photometric_loss
+
+    target, sources, depth, poses = scene()
+    g = torch.Generator().manual_seed(3)
+    # Batch 2; the two views see different parts of the target, so their valid counts differ.
+    target, depth = target.expand(2, -1, -1, -1), depth.expand(2, -1, -1, -1)
+    sources, poses = sources.expand(2, -1, -1, -1, -1), poses.expand(2, -1, -1, -1)
+    depths = [d * (1 + 0.05 * torch.rand(d.shape, generator=g, dtype=d.dtype)) for d in pyramid(depth, 3)]
+    logits = [torch.randn(2, 2, *d.shape[-2:], generator=g, dtype=torch.float64) for d in depths]
+    config = ObjectiveConfig(depth_normal=depth_normal, ssim_weight=0.85, smoothness_weight=0.0)
+    _, terms = DepthNormalLoss(config)(target, sources, depths, poses, K, logits)
+    photometric = gradient = 0.0
+    for d, lg in zip(depths, logits, strict=True):
+        size = d.shape[-2:]
+        image = F.interpolate(target, size=size, mode="area") if size != target.shape[-2:] else target
+        k = scale_intrinsics(K, (H / size[0], W / size[1]))
+        if depth_normal:
+            d = normal_to_depth(d, depth_to_normal(d, k, image, alpha=config.layer_alpha), k, image,
+                                alpha=config.layer_alpha, max_ratio=config.max_ratio)  # fmt: skip
+        for s in range(2):
+            source = sources[:, s]
+            source = F.interpolate(source, size=size, mode="area") if size != source.shape[-2:] else source
+            warped, valid = inverse_warp(source, d, poses[:, s], k)
+            mask = torch.sigmoid(lg[:, s : s + 1])
+            photometric += float(photometric_loss(warped, image, weight=mask, valid=valid, ssim_weight=0.85))
+            if depth_normal:
+                gradient += config.lambda_g * float(
+                    gradient_matching_loss(warped, image, weight=mask, valid=valid)
+                )
+    assert float(terms["photometric"]) == pytest.approx(photometric, rel=1e-12)
+    assert float(terms["gradient"]) == pytest.approx(gradient, rel=1e-12, abs=1e-15)

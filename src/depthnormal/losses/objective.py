@@ -49,9 +49,10 @@ from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.normal_to_depth import normal_to_depth
 from depthnormal.geometry.warp import inverse_warp
+from depthnormal.losses._reduce import masked_reduce
 from depthnormal.losses.explainability import explainability_loss
 from depthnormal.losses.gradient import gradient_matching_loss
-from depthnormal.losses.photometric import photometric_loss
+from depthnormal.losses.photometric import _photometric_error
 from depthnormal.losses.smoothness import DEFAULT_SMOOTHNESS_ALPHA, smoothness_loss
 
 __all__ = ["TERMS", "DepthNormalLoss", "ObjectiveConfig"]
@@ -179,6 +180,20 @@ def _resize(x: Tensor, size: tuple[int, int]) -> Tensor:
     return x if tuple(x.shape[-2:]) == size else F.interpolate(x, size=size, mode="area")
 
 
+def _sum_of_source_means(errors: Tensor, valid: Tensor | None, n_src: int) -> Tensor:
+    """Sum over source views of each view's mean error over its valid pixels.
+
+    ``errors`` ``(B * S, 1, h, w)`` holds row ``b * S + s`` for view ``s`` and is zero where
+    invalid; a view without valid pixels contributes 0 (as ``photometric_loss``'s mean).
+    """
+    per_view = errors.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4))
+    if valid is None:
+        counts = per_view.new_tensor(float(errors.numel() // n_src))
+    else:
+        counts = valid.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4)).to(per_view.dtype)
+    return (per_view / counts.clamp_min(1.0)).sum()
+
+
 class DepthNormalLoss(nn.Module):
     r"""The multi-scale objective of Eq. 9 (or Eq. 7), returning named terms.
 
@@ -279,18 +294,32 @@ class DepthNormalLoss(nn.Module):
                 terms["explainability"] = terms["explainability"] + cfg.explainability_weight * (
                     explainability_loss(logits, from_logits=True)
                 )
-            for s in range(n_src):
-                source = _resize(sources[:, s], size)
-                warped, valid = inverse_warp(source, warp_depth, poses[:, s], k)
-                if not cfg.mask_invalid:
-                    valid = None  # invalid pixels keep the warp's zeros and count in full
-                weight = None if masks is None else masks[:, s : s + 1]
-                terms["photometric"] = terms["photometric"] + photometric_loss(
-                    warped, image, weight=weight, valid=valid, ssim_weight=cfg.ssim_weight
-                )
-                if cfg.depth_normal and cfg.lambda_g > 0:
+            # All source views in one batch (row b * S + s), so each op runs once per scale;
+            # the photometric term is still a mean per source view, summed over them.
+            flat_sources = _resize(sources.flatten(0, 1), size)
+            warped, valid = inverse_warp(
+                flat_sources,
+                warp_depth.repeat_interleave(n_src, dim=0),
+                poses.flatten(0, 1),
+                k if k.dim() == 2 else k.repeat_interleave(n_src, dim=0),
+            )
+            if not cfg.mask_invalid:
+                valid = None  # invalid pixels keep the warp's zeros and count in full
+            weights = None if masks is None else masks.flatten(0, 1).unsqueeze(1)
+            images = image.repeat_interleave(n_src, dim=0)
+            # In the working dtype (float32 for half inputs), as photometric_loss reduces.
+            error_map = _photometric_error(warped, images, cfg.ssim_weight)
+            errors = masked_reduce(error_map, weights, valid, "none")
+            photometric = _sum_of_source_means(errors, valid, n_src).to(warped.dtype)
+            terms["photometric"] = terms["photometric"] + photometric
+            if cfg.depth_normal and cfg.lambda_g > 0:
+                for s in range(n_src):
+                    view = slice(s, None, n_src)  # the rows of source s
                     terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient_matching_loss(
-                        warped, image, weight=weight, valid=valid
+                        warped[view],
+                        image,
+                        weight=None if weights is None else weights[view],
+                        valid=None if valid is None else valid[view],
                     )
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
