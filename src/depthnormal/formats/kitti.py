@@ -47,6 +47,7 @@ import numpy as np
 import torch
 
 from depthnormal.formats._files import DataFileError, pinhole_problem, read_text
+from depthnormal.formats.oxts import read_oxts  # part of this module's interface (in __all__)
 
 __all__ = [
     "KittiCalibration",
@@ -293,49 +294,6 @@ def read_velodyne(path: str | os.PathLike) -> np.ndarray:
         bad = int((~np.isfinite(points)).any(axis=1).sum())
         raise DataFileError(path, f"is not a Velodyne scan: {bad} of {len(points)} points hold NaN or inf")
     return points
-
-
-# Values per OXTS record (KITTI raw ``oxts/data/*.txt``).
-_OXTS_VALUES = 30
-
-
-def read_oxts(path: str | os.PathLike) -> np.ndarray:
-    r"""Read one KITTI OXTS record as its 30 float64 values (see the module notes).
-
-    Args:
-        path: an ``oxts/data/<frame>.txt`` file.
-
-    Returns:
-        ``(30,)`` float64: ``lat lon alt roll pitch yaw vn ve vf vl vu ...`` in file order.
-
-    Raises:
-        FileNotFoundError: if the file does not exist.
-        ~depthnormal.formats.DataFileError: if it does not hold 30 numbers on its first line.
-
-    Example:
-        >>> import tempfile, pathlib
-        >>> with tempfile.TemporaryDirectory() as d:
-        ...     f = pathlib.Path(d) / "0000000000.txt"
-        ...     _ = f.write_text(" ".join(["0"] * 8 + ["3.0", "4.0"] + ["0"] * 20) + "\n")
-        ...     values = read_oxts(f)
-        >>> values.shape, float(np.hypot(values[8], values[9]))
-        ((30,), 5.0)
-    """
-    lines = [(n, line) for n, line in enumerate(read_text(path).splitlines(), 1) if line.strip()]
-    if not lines:
-        raise DataFileError(path, f"is empty: an OXTS record holds {_OXTS_VALUES} numbers")
-    number, text = lines[0]
-    try:
-        values = np.array([float(v) for v in text.split()], dtype=np.float64)
-    except ValueError:
-        raise DataFileError(
-            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {text.strip()[:80]!r}", line=number
-        ) from None
-    if values.size != _OXTS_VALUES:
-        raise DataFileError(
-            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {values.size}", line=number
-        )
-    return values
 
 
 def write_velodyne(path: str | os.PathLike, points: np.ndarray) -> None:
