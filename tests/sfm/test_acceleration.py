@@ -100,9 +100,9 @@ def test_a_compiled_run_trains_as_the_eager_one(tiny, tmp_path):
 def test_speed_options_other_than_precision_may_change_on_resume():
     saved = TrainConfig(stage2_steps=0)
     for change in ({"compile": True}, {"channels_last": True}, {"adam": "fused"}):
-        check_resumable(saved, dataclasses.replace(saved, **change), step=1800)
+        check_resumable(saved, dataclasses.replace(saved, **change), step=1500)
     with pytest.raises(ValueError, match="precision"):
-        check_resumable(saved, dataclasses.replace(saved, precision="bf16"), step=1800)
+        check_resumable(saved, dataclasses.replace(saved, precision="bf16"), step=1500)
 
 
 def test_unknown_speed_options_are_refused():

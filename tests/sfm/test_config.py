@@ -38,7 +38,7 @@ def test_configurations_are_frozen_and_derived_with_replace():
         ssim_weight=0.85, smoothness_weight=0.01, normal_weight=0.02, layer_alpha=0.0
     )
     assert merged.stage1_steps == 7
-    assert QUICK.stage1_steps == 1800  # the recipe itself is unchanged
+    assert QUICK.stage1_steps == 1500  # the recipe itself is unchanged
     with pytest.raises(ValueError, match="smoothness_order"):  # objective values are checked too
         dataclasses.replace(QUICK, objective=dataclasses.replace(QUICK.objective, smoothness_order=3))
 

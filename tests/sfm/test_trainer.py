@@ -56,23 +56,46 @@ def test_warmup_ramps_the_learning_rate_and_clipping_bounds_the_step(tiny, tmp_p
         return real_step(self, *args, **kwargs)
 
     monkeypatch.setattr(torch.optim.Adam, "step", spy)
-    train(tiny(tmp_path, stage1_steps=5, stage2_steps=1, warmup_steps=4, max_grad_norm=1e-3), progress=False)
+    train(
+        tiny(
+            tmp_path,
+            stage1_steps=5,
+            stage2_steps=1,
+            warmup_steps=4,
+            max_grad_norm=1e-3,
+            lr_decay_fraction=0.0,
+        ),
+        progress=False,
+    )
     assert rates == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3])
     assert max(norms) <= 1e-3 * (1 + 1e-4)
     # Resuming mid-warm-up continues the same ramp: the rate is a function of the step.
     rates.clear()
-    first = train(tiny(tmp_path / "b", stage1_steps=2, stage2_steps=0, warmup_steps=4), progress=False)
+    first = train(
+        tiny(tmp_path / "b", stage1_steps=2, stage2_steps=0, warmup_steps=4, lr_decay_fraction=0.0),
+        progress=False,
+    )
     train(
-        tiny(tmp_path / "b", stage1_steps=5, stage2_steps=1, warmup_steps=4),
+        tiny(tmp_path / "b", stage1_steps=5, stage2_steps=1, warmup_steps=4, lr_decay_fraction=0.0),
         resume=first.checkpoint,
         progress=False,
     )
     assert rates == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3])
 
 
-def test_learning_rate_without_warmup_is_constant():
-    config = TrainConfig(learning_rate=3e-4)
-    assert [learning_rate_at(config, s) for s in (0, 1, 1000)] == [3e-4, 3e-4, 3e-4]
+def test_learning_rate_without_warmup_or_decay_is_constant():
+    config = TrainConfig(learning_rate=3e-4, lr_decay_fraction=0.0)
+    assert [learning_rate_at(config, s) for s in (0, 1, 1000, 1799)] == [3e-4] * 4
+
+
+@pytest.mark.parametrize("stage2_steps", [0, 300, 5000])
+def test_the_learning_rate_decays_from_the_end_of_stage_1_whatever_stage_2(stage2_steps):
+    config = TrainConfig(
+        learning_rate=1e-3, stage1_steps=1000, stage2_steps=stage2_steps, lr_decay_fraction=0.2
+    )
+    rates = [learning_rate_at(config, s) for s in range(config.total_steps)]
+    assert rates[:800] == [1e-3] * 800
+    assert rates[800:] == pytest.approx([1e-4] * (config.total_steps - 800), rel=1e-12)
 
 
 def test_normalized_depth_makes_the_loss_blind_to_the_depth_scale():

@@ -212,7 +212,7 @@ _ADDED_FIELDS = {
     "channels_last": False,
     "compile": False,
     "adam": "for-loop",
-    "lr_decay_steps": 0,
+    "lr_decay_fraction": 0.0,
     "lr_decay_factor": 0.1,
 }
 
@@ -361,8 +361,8 @@ def check_resumable(saved: TrainConfig, config: TrainConfig, step: int) -> None:
         >>> import dataclasses
         >>> saved = TrainConfig(stage2_steps=0)
         >>> ablation = dataclasses.replace(saved.objective, layer_alpha=0.0)
-        >>> check_resumable(saved, TrainConfig(objective=ablation), step=1800)  # still stage 1
-        >>> check_resumable(saved, TrainConfig(net_width=0.5), step=1800)
+        >>> check_resumable(saved, TrainConfig(objective=ablation), step=1500)  # still stage 1
+        >>> check_resumable(saved, TrainConfig(net_width=0.5), step=1500)
         Traceback (most recent call last):
         ...
         ValueError: the checkpoint was written with a different configuration: ['net_width']

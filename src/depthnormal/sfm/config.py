@@ -101,8 +101,12 @@ class TrainConfig:
         warmup_steps: steps over which the learning rate rises linearly from
             ``learning_rate / warmup_steps`` to ``learning_rate`` (0: none; Goyal et
             al., 2017); see :func:`~depthnormal.sfm.learning_rate_at`.
-        lr_decay_steps: the run's last this many steps use ``learning_rate *
-            lr_decay_factor`` (a step decay, as in Godard et al., 2019; 0: none).
+        lr_decay_fraction: from the last this fraction of stage 1 (in ``[0, 1)``) to
+            the end of the run -- stage 2 included -- the learning rate is
+            ``learning_rate * lr_decay_factor``: a step decay (as in Godard et al.,
+            2019); 0: none. It depends on ``stage1_steps`` only, so a stage-1 run
+            shares its steps exactly with runs of any stage 2. See
+            :func:`~depthnormal.sfm.learning_rate_at`.
         lr_decay_factor: the factor of those steps, in ``(0, 1]``.
         max_grad_norm: clip the global gradient norm of both networks to this
             value before each step (None: no clipping).
@@ -177,11 +181,11 @@ class TrainConfig:
     beta2: float = 0.999
     adam_eps: float = 1e-8
     warmup_steps: int = 0
-    lr_decay_steps: int = 0
+    lr_decay_fraction: float = 0.15
     lr_decay_factor: float = 0.1
     max_grad_norm: float | None = None
-    stage1_steps: int = 1800
-    stage2_steps: int = 600
+    stage1_steps: int = 1500
+    stage2_steps: int = 300
     max_minutes: float | None = None
     seed: int = 0
     objective: ObjectiveConfig = QUICK_OBJECTIVE
@@ -295,18 +299,21 @@ def _check_keys(what: str, values: dict[str, Any], cls: type) -> None:
 
 
 #: The defaults: width-0.25 networks at 64 x 208 on the synthetic street scenes, learning
-#: rate 1e-3, :data:`QUICK_OBJECTIVE`, normalized depth, 1800 + 600 steps.
+#: rate 1e-3 (1e-4 from the last 15 % of stage 1 on), :data:`QUICK_OBJECTIVE`, normalized
+#: depth, 1500 + 300 steps.
 QUICK = TrainConfig()
 
 #: The paper's configuration: full-width networks at 128 x 416, learning rate 2e-4,
 #: the paper's objective (:class:`~depthnormal.losses.ObjectiveConfig`'s defaults), depth as
-#: predicted, and 50 000 + 10 000 steps (5 + 1 KITTI epochs at batch 4).
+#: predicted, and 50 000 + 10 000 steps (5 + 1 KITTI epochs at batch 4); the networks in
+#: bfloat16 autocast and channels-last order (the objective in float32).
 PAPER = dataclasses.replace(
     QUICK,
     height=128,
     width=416,
     net_width=1.0,
     learning_rate=2e-4,
+    lr_decay_fraction=0.0,
     normalize_depth=False,
     stage1_steps=50_000,
     stage2_steps=10_000,
@@ -315,6 +322,8 @@ PAPER = dataclasses.replace(
     preview_every=5000,
     checkpoint_every=5000,
     log_every=100,
+    precision="bf16",
+    channels_last=True,
 )
 
 #: The named recipes (``depthnormal train --recipe NAME``).

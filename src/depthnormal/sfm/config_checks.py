@@ -55,11 +55,8 @@ def check_train_config(config: Any) -> None:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
     if config.log_every < 1:
         raise ValueError(f"log_every must be >= 1, got {config.log_every}")
-    if config.lr_decay_steps > config.total_steps:
-        raise ValueError(
-            f"lr_decay_steps must be at most the run's {config.total_steps} steps, "
-            f"got {config.lr_decay_steps}"
-        )
+    if not 0 <= config.lr_decay_fraction < 1:
+        raise ValueError(f"lr_decay_fraction must lie in [0, 1), got {config.lr_decay_fraction}")
     if not 0 < config.lr_decay_factor <= 1:
         raise ValueError(f"lr_decay_factor must lie in (0, 1], got {config.lr_decay_factor}")
     if not 0 <= config.beta1 < 1 or not 0 <= config.beta2 < 1:
@@ -123,7 +120,6 @@ def _data_list(sources: tuple[str, ...]) -> str:
 _NON_NEGATIVE = (
     "val_sequences",
     "warmup_steps",
-    "lr_decay_steps",
     "seed",
     "val_every",
     "val_batches",

@@ -20,11 +20,17 @@ def run_device(config: TrainConfig, world_size: int) -> torch.device:
         raise ValueError(
             f"device 'cuda' was asked for, but {why} (torch {torch.__version__}): use --device cpu"
         )
+    device = torch.device("cuda")
     if world_size > 1:  # one GPU per process under torchrun
         index = int(os.environ.get("LOCAL_RANK", "0"))
         torch.cuda.set_device(index)
-        return torch.device("cuda", index)
-    return torch.device("cuda")
+        device = torch.device("cuda", index)
+    if config.precision == "bf16" and not torch.cuda.is_bf16_supported():
+        raise ValueError(
+            f"precision 'bf16' was asked for, but {torch.cuda.get_device_name(device)} has no bfloat16 "
+            "support: use --precision fp16 (or fp32)"
+        )
+    return device
 
 
 class MissingDependencyError(ImportError):

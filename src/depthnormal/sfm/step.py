@@ -107,21 +107,23 @@ def training_step(
 def learning_rate_at(config: TrainConfig, step: int) -> float:
     """The learning rate of the step after ``step`` completed ones.
 
-    A linear warm-up over ``warmup_steps``, then ``learning_rate``, and over the run's
-    last ``lr_decay_steps`` steps ``learning_rate * lr_decay_factor``.
+    A linear warm-up over ``warmup_steps``, then ``learning_rate``; the steps from
+    ``stage1_steps * (1 - lr_decay_fraction)`` on (stage 2 included) use
+    ``learning_rate * lr_decay_factor``. A function of the step and stage 1's length
+    only, so resuming is exact and a stage-1 run shares its steps with any stage 2.
 
     Example:
-        >>> config = TrainConfig(learning_rate=1e-3, warmup_steps=4)
+        >>> config = TrainConfig(learning_rate=1e-3, warmup_steps=4, lr_decay_fraction=0.0)
         >>> [learning_rate_at(config, s) for s in (0, 1, 3, 4, 100)]
         [0.00025, 0.0005, 0.001, 0.001, 0.001]
-        >>> config = TrainConfig(learning_rate=1e-3, stage1_steps=8, stage2_steps=2, lr_decay_steps=3)
-        >>> [learning_rate_at(config, s) for s in (6, 7, 9)]
-        [0.001, 0.0001, 0.0001]
+        >>> config = TrainConfig(learning_rate=1e-3, stage1_steps=8, stage2_steps=2, lr_decay_fraction=0.25)
+        >>> [learning_rate_at(config, s) for s in (5, 6, 8, 9)]
+        [0.001, 0.0001, 0.0001, 0.0001]
     """
     rate = config.learning_rate
     if step < config.warmup_steps:
         rate = rate * (step + 1) / config.warmup_steps
-    if step >= config.total_steps - config.lr_decay_steps:
+    if config.lr_decay_fraction > 0 and step >= config.stage1_steps * (1.0 - config.lr_decay_fraction):
         rate = rate * config.lr_decay_factor
     return rate
 
