@@ -208,6 +208,9 @@ def main(argv: list[str] | None = None) -> None:
         net_width=args.net_width,
         stage1_steps=args.stage1_steps,
         stage2_steps=args.stage2_steps,
+        # A constant learning rate, as in every earlier version of these tables: the
+        # variants differ in their stage-2 objective only, trained at the same rate.
+        lr_decay_fraction=0.0,
         val_every=args.val_every,
         val_sequences=8,
         preview_every=0,
@@ -230,7 +233,8 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `python benchmarks/reproduce.py {' '.join(sys.argv[1:] if argv is None else argv)}`; "
         f"{args.height}x{args.width}, net width {args.net_width}, {args.stage1_steps} + {args.stage2_steps} "
         f"steps, batch {base.batch_size}, seeds {args.seeds}, quick recipe objective {base.objective}, "
-        f"normalized depth {base.normalize_depth}, per-family data {FAMILY_DATA}; "
+        f"normalized depth {base.normalize_depth}, learning rate {base.learning_rate} (constant), "
+        f"per-family data {FAMILY_DATA}; "
         f"{torch.get_num_threads()} threads; {minutes:.1f} min in all.\n"
     )
     extra = {"args": vars(args) | {"out": str(args.out)}, "minutes": minutes}
