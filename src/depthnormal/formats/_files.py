@@ -104,3 +104,18 @@ def pinhole_problem(K: np.ndarray) -> str | None:
             f"got {K[0, 1]:g}, {K[1, 0]:g}, {K[2, 0]:g}, {K[2, 1]:g}, {K[2, 2]:g}"
         )
     return None
+
+
+def read_numbers(path: str | os.PathLike[str], text: str, line: int, count: int, rule: str) -> np.ndarray:
+    """The ``count`` float64 numbers of one line of a text file, else a :class:`DataFileError`.
+
+    ``rule`` says what the line must hold (e.g. ``"P_rect_02 must hold 12 numbers"``); the
+    error is ``"<rule>, got <the text or the count>"``, naming the file and the line.
+    """
+    try:
+        values = np.array([float(v) for v in text.split()], dtype=np.float64)
+    except ValueError:
+        raise DataFileError(path, f"{rule}, got {text.strip()[:80]!r}", line=line) from None
+    if values.size != count:
+        raise DataFileError(path, f"{rule}, got {values.size}", line=line)
+    return values

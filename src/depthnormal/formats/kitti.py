@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from depthnormal.formats._files import DataFileError, pinhole_problem, read_text
+from depthnormal.formats._files import DataFileError, pinhole_problem, read_numbers, read_text
 from depthnormal.formats.oxts import read_oxts  # part of this module's interface (in __all__)
 
 __all__ = [
@@ -111,14 +111,7 @@ def _calib_values(path: Path, entries: dict[str, tuple[int, str]], key: str, cou
     if key not in entries:
         raise DataFileError(path, f"has no {key} entry")
     line, text = entries[key]
-    try:
-        values = np.array([float(v) for v in text.split()], dtype=np.float64)
-    except ValueError:
-        raise DataFileError(
-            path, f"{key} must hold {count} numbers, got {text.strip()!r}", line=line
-        ) from None
-    if values.size != count:
-        raise DataFileError(path, f"{key} must hold {count} numbers, got {values.size}", line=line)
+    values = read_numbers(path, text, line, count, f"{key} must hold {count} numbers")
     if not np.isfinite(values).all():
         raise DataFileError(path, f"{key} holds NaN or inf", line=line)
     return values

@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from depthnormal.formats._files import DataFileError, read_text
+from depthnormal.formats._files import DataFileError, read_numbers, read_text
 
 __all__ = ["read_oxts"]
 
@@ -46,14 +46,4 @@ def read_oxts(path: str | os.PathLike) -> np.ndarray:
     if not lines:
         raise DataFileError(path, f"is empty: an OXTS record holds {_OXTS_VALUES} numbers")
     number, text = lines[0]
-    try:
-        values = np.array([float(v) for v in text.split()], dtype=np.float64)
-    except ValueError:
-        raise DataFileError(
-            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {text.strip()[:80]!r}", line=number
-        ) from None
-    if values.size != _OXTS_VALUES:
-        raise DataFileError(
-            path, f"an OXTS record holds {_OXTS_VALUES} numbers, got {values.size}", line=number
-        )
-    return values
+    return read_numbers(path, text, number, _OXTS_VALUES, f"an OXTS record holds {_OXTS_VALUES} numbers")
