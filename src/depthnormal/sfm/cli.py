@@ -11,6 +11,7 @@ Subcommands (each registers a parser and the function that runs it):
 * ``predict`` -- depth (``.npy`` and a colour PNG) and normals for every frame of a
   folder (:mod:`depthnormal.sfm.predict`).
 * ``prepare-kitti`` -- KITTI raw drives to SfMLearner's prepared format.
+* ``extract-frames`` -- a video file as a folder of PNG frames (:mod:`depthnormal.sfm.video`).
 * ``render`` -- render a synthetic sequence and write a preview panel and the raw arrays::
 
       depthnormal render --family street --frames 6 --out DIR
