@@ -92,8 +92,12 @@ def run_family_seed(
     variants: dict[str, dict[str, Any]],
     out: Path,
     test_scenes: int,
+    data_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Train every variant for one family and seed; returns test metrics and curves."""
+    """Train every variant for one family and seed; returns test metrics and curves.
+
+    ``data_options``: the family's data fields (default ``FAMILY_DATA[family]``).
+    """
     results: dict[str, Any] = {}
     stage1: dict[str, Path] = {}
     data = None
@@ -106,7 +110,7 @@ def run_family_seed(
             family=family,
             seed=seed,
             objective=dataclasses.replace(base.objective, **options),
-            **FAMILY_DATA[family],
+            **(FAMILY_DATA[family] if data_options is None else data_options),
             out_dir=str(out / family / f"seed{seed}" / _slug(name)),
         )
         key = _stage1_key(config)

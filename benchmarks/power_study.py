@@ -1,0 +1,145 @@
+"""A study with the power to see the d-n effect: long stages, many seeds, paired bootstrap intervals.
+
+Usage::
+
+    python -m benchmarks.power_study --out runs/power                      # street
+    python -m benchmarks.power_study --out runs/power_room --data room-stride5 room-stride10
+    python -m benchmarks.power_study --quick --out runs/power_smoke        # a two-minute smoke run
+
+For each data set and seed it trains, on the same data, weights and batches, the
+Eq. 7 baseline (Zhou et al.), the full model (Eq. 9) and the full model with soft
+edge weights in the d-n layers (``layer_alpha = 1``). Stage 1 (Eq. 7) is one run
+per seed, shared exactly by the three variants (the trainer continues a stage-1
+checkpoint under any stage-2 objective); stage 2 continues it. Each variant is
+tested on held-out scenes (:func:`benchmarks.reproduce.run_family_seed`), and
+``results.md`` gives, per variant, the mean per-seed difference to the baseline
+with its 95 % paired bootstrap interval (:func:`depthnormal.sfm.paired.paired_difference`)
+for Abs Rel, δ < 1.25 and the median normal error; ``results.json`` holds every
+number and validation curve, ``curves.png`` the seed-mean validation Abs Rel.
+
+The defaults are 5 seeds, 2000 + 800 steps at the quick recipe's size and
+objective with a constant learning rate (``--stage1-steps``, ``--stage2-steps``,
+``--seeds`` change them): 5 x (2000 + 3 x 800) = 22 000 steps per data set, about
+75 minutes on a 2-core CPU by the step times of ``docs/benchmarks.rst``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from benchmarks.reproduce import plot_curves, run_family_seed
+from depthnormal.sfm import ABLATIONS, BASELINE_ROW, FULL_ROW, QUICK, mean_curve
+from depthnormal.sfm.paired import paired_difference
+
+SOFT_ROW = "Ours (full, d-n alpha = 1)"
+VARIANTS: dict[str, dict[str, Any]] = {
+    BASELINE_ROW: ABLATIONS[BASELINE_ROW],
+    FULL_ROW: ABLATIONS[FULL_ROW],
+    SOFT_ROW: {**ABLATIONS[FULL_ROW], "layer_alpha": 1.0},
+}
+#: Data sets: (family, data fields). The room camera needs a stride (see benchmarks.reproduce).
+DATA: dict[str, tuple[str, dict[str, Any]]] = {
+    "street": ("street", {}),
+    "room-stride5": ("room", {"frame_stride": 5, "frames_per_sequence": 30}),
+    "room-stride10": ("room", {"frame_stride": 10, "frames_per_sequence": 40}),
+}
+#: The metrics compared, and whether lower is better.
+METRICS = {"abs_rel": "Abs Rel", "a1": "δ<1.25", "normal_median": "median normal error°"}
+
+
+def paired_table(results: dict[int, dict[str, Any]]) -> str:
+    """Markdown: per variant and metric, the mean per-seed difference to the baseline and its interval."""
+    seeds = sorted(results)
+    lines = [
+        "| variant | metric | baseline mean | difference (variant - baseline) | 95 % interval | per seed |"
+    ]
+    lines.append("| --- | --- | --- | --- | --- | --- |")
+    for variant in (FULL_ROW, SOFT_ROW):
+        for key, label in METRICS.items():
+            base = [results[s][BASELINE_ROW]["test"][key] for s in seeds]
+            values = [results[s][variant]["test"][key] for s in seeds]
+            d = paired_difference(values, base)
+            per_seed = " / ".join(f"{x:+.3f}" for x in d.differences)
+            lines.append(
+                f"| {variant} | {label} | {sum(base) / len(base):.3f} | {d.mean:+.4f} | "
+                f"[{d.low:+.4f}, {d.high:+.4f}]{' *' if d.excludes_zero() else ''} | {per_seed} |"
+            )
+    return "\n".join(lines) + "\n\n(*: the interval excludes 0)\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, default=Path("runs/power"))
+    parser.add_argument("--data", nargs="+", choices=sorted(DATA), default=["street"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 100, 200, 300, 400])
+    parser.add_argument("--stage1-steps", type=int, default=2000)
+    parser.add_argument("--stage2-steps", type=int, default=800)
+    parser.add_argument("--val-every", type=int, default=200)
+    parser.add_argument("--test-scenes", type=int, default=16)
+    parser.add_argument("--quick", action="store_true", help="a smoke run: tiny sizes, 2 seeds")
+    args = parser.parse_args(argv)
+    size = {"height": 64, "width": 208, "net_width": QUICK.net_width}
+    if args.quick:
+        args.seeds, args.stage1_steps, args.stage2_steps, args.val_every, args.test_scenes = (
+            [0, 1],
+            12,
+            6,
+            6,
+            2,
+        )
+        size = {"height": 32, "width": 104, "net_width": 0.125}
+    base = dataclasses.replace(
+        QUICK,
+        **size,
+        stage1_steps=args.stage1_steps,
+        stage2_steps=args.stage2_steps,
+        lr_decay_fraction=0.0,  # the variants differ in their stage-2 objective only
+        val_every=args.val_every,
+        val_sequences=8,
+        preview_every=0,
+        checkpoint_every=0,
+        log_every=100,
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    record: dict[str, Any] = {"args": vars(args) | {"out": str(args.out)}, "data": {}}
+    report = []
+    curves: dict[str, Any] = {}
+    for name in args.data:
+        family, options = DATA[name]
+        results = {
+            seed: run_family_seed(base, family, seed, VARIANTS, args.out / name, args.test_scenes, options)
+            for seed in args.seeds
+        }
+        record["data"][name] = {str(s): r for s, r in results.items()}
+        curves[name] = {
+            "curves": {v: mean_curve([results[s][v]["curve"] for s in args.seeds]) for v in VARIANTS}
+        }
+        report.append(f"## {name}\n\n{paired_table(results)}")
+    minutes = (time.perf_counter() - started) / 60
+    header = (
+        f"Command: `python -m benchmarks.power_study {' '.join(sys.argv[1:] if argv is None else argv)}`; "
+        f"{base.height}x{base.width}, net width {base.net_width}, "
+        f"{base.stage1_steps} + {base.stage2_steps} steps (stage 1 shared), batch {base.batch_size}, "
+        f"seeds {args.seeds}, constant learning rate {base.learning_rate}, quick recipe objective; "
+        f"{torch.get_num_threads()} threads; {minutes:.1f} min.\n\n"
+    )
+    record["minutes"] = minutes
+    (args.out / "results.md").write_text(header + "\n".join(report))
+    (args.out / "results.json").write_text(json.dumps(record, indent=2, default=str))
+    plot_curves(curves, args.out / "curves.png")
+    print(header + "\n".join(report))
+
+
+if __name__ == "__main__":
+    main()
