@@ -307,7 +307,7 @@ def train(
             validate = val_set is not None and ((config.val_every and step % config.val_every == 0) or end)
             preview = (config.preview_every and step % config.preview_every == 0) or end
             save = (config.checkpoint_every and step % config.checkpoint_every == 0) or end
-            if validate or preview or save or end or step % config.log_every == 0:
+            if validate or preview or save or step % config.log_every == 0:  # save covers the end
                 read_pending(pending, logger, losses, bar)  # raises for the first non-finite step
             if validate or preview or save:  # nothing may see weights the update made non-finite
                 check_weights(step, stage, nets)
