@@ -21,6 +21,12 @@ The defaults are 5 seeds, 2000 + 800 steps at the quick recipe's size and
 objective with a constant learning rate (``--stage1-steps``, ``--stage2-steps``,
 ``--seeds`` change them): 5 x (2000 + 3 x 800) = 22 000 steps per data set, about
 75 minutes on a 2-core CPU by the step times of ``docs/benchmarks.rst``.
+
+Each finished (data set, seed) is kept as ``<out>/<data>/seed<N>.json`` and reused
+by a later run with the same options, so an interrupted study resumes where it
+stopped, and seeds can be trained by separate processes (``--seeds 0 100`` in one,
+``--seeds 200 300 400`` in another, both with one thread) before a last run with
+all seeds writes the tables from the kept results. ``--fresh`` ignores them.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from typing import Any
 import torch
 
 from benchmarks.reproduce import plot_curves, run_family_seed
-from depthnormal.sfm import ABLATIONS, BASELINE_ROW, FULL_ROW, QUICK, mean_curve
+from depthnormal.sfm import ABLATIONS, BASELINE_ROW, FULL_ROW, QUICK, TrainConfig, mean_curve
 from depthnormal.sfm.paired import paired_difference
 
 SOFT_ROW = "Ours (full, d-n alpha = 1)"
@@ -53,6 +59,25 @@ DATA: dict[str, tuple[str, dict[str, Any]]] = {
 }
 #: The metrics compared, and whether lower is better.
 METRICS = {"abs_rel": "Abs Rel", "a1": "δ<1.25", "normal_median": "median normal error°"}
+
+
+def _seed_result(
+    base: TrainConfig, name: str, seed: int, out: Path, test_scenes: int, fresh: bool
+) -> dict[str, Any]:
+    """One seed's results for data set ``name``: kept ones if their options match, else trained."""
+    family, options = DATA[name]
+    kept = out / name / f"seed{seed}.json"
+    settings = {"config": dataclasses.asdict(base), "data": options, "test_scenes": test_scenes}
+    settings = json.loads(json.dumps(settings, default=str))
+    if kept.exists() and not fresh:
+        record = json.loads(kept.read_text())
+        if record.get("settings") == settings:
+            print(f"  {name} seed {seed}: kept results from {kept}", flush=True)
+            return record["results"]
+    results = run_family_seed(base, family, seed, VARIANTS, out / name, test_scenes, options)
+    kept.parent.mkdir(parents=True, exist_ok=True)
+    kept.write_text(json.dumps({"settings": settings, "results": results}, indent=2, default=str))
+    return results
 
 
 def paired_table(results: dict[int, dict[str, Any]]) -> str:
@@ -87,6 +112,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--val-every", type=int, default=200)
     parser.add_argument("--test-scenes", type=int, default=16)
     parser.add_argument("--quick", action="store_true", help="a smoke run: tiny sizes, 2 seeds")
+    parser.add_argument(
+        "--fresh", action="store_true", help="retrain seeds whose results are kept under --out"
+    )
     args = parser.parse_args(argv)
     size = {"height": 64, "width": 208, "net_width": QUICK.net_width}
     if args.quick:
@@ -116,9 +144,8 @@ def main(argv: list[str] | None = None) -> None:
     report = []
     curves: dict[str, Any] = {}
     for name in args.data:
-        family, options = DATA[name]
         results = {
-            seed: run_family_seed(base, family, seed, VARIANTS, args.out / name, args.test_scenes, options)
+            seed: _seed_result(base, name, seed, args.out, args.test_scenes, args.fresh)
             for seed in args.seeds
         }
         record["data"][name] = {str(s): r for s, r in results.items()}
