@@ -154,14 +154,26 @@ def main(argv: list[str] | None = None) -> None:
         }
         report.append(f"## {name}\n\n{paired_table(results)}")
     minutes = (time.perf_counter() - started) / 60
+    # Kept seeds were trained earlier, maybe by other processes: report their own training time.
+    trained = (
+        sum(
+            variant["seconds"]
+            for per_seed in record["data"].values()
+            for r in per_seed.values()
+            for variant in r.values()
+        )
+        / 60
+    )
     header = (
         f"Command: `python -m benchmarks.power_study {' '.join(sys.argv[1:] if argv is None else argv)}`; "
         f"{base.height}x{base.width}, net width {base.net_width}, "
         f"{base.stage1_steps} + {base.stage2_steps} steps (stage 1 shared), batch {base.batch_size}, "
         f"seeds {args.seeds}, constant learning rate {base.learning_rate}, quick recipe objective; "
-        f"{torch.get_num_threads()} threads; {minutes:.1f} min.\n\n"
+        f"{torch.get_num_threads()} threads; {minutes:.1f} min for this run, "
+        f"{trained:.1f} min of training and testing summed over all seeds' runs.\n\n"
     )
     record["minutes"] = minutes
+    record["trained_minutes"] = trained
     (args.out / "results.md").write_text(header + "\n".join(report))
     (args.out / "results.json").write_text(json.dumps(record, indent=2, default=str))
     plot_curves(curves, args.out / "curves.png")
