@@ -196,10 +196,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--test-scenes", type=int, default=16)
     parser.add_argument("--sweep-families", nargs="*", default=["street"], help="families of the alpha sweep")
     parser.add_argument("--quick", action="store_true", help="a two-minute smoke version")
-    parser.add_argument("--tables-from", type=Path, help="only rewrite tables and plot from a results.json")
+    parser.add_argument(
+        "--tables-from",
+        type=Path,
+        nargs="+",
+        help="only rewrite tables and plot from results.json files (several: merged into --out)",
+    )
     args = parser.parse_args(argv)
     if args.tables_from is not None:
-        tables_from(args.tables_from)
+        explicit_out = any(
+            a == "--out" or a.startswith("--out=") for a in (sys.argv[1:] if argv is None else argv)
+        )
+        tables_from(args.tables_from, args.out if explicit_out or len(args.tables_from) > 1 else None)
         return
     if args.quick:
         args.families, args.seeds, args.height, args.width, args.net_width = ["street"], [0], 32, 104, 0.125
@@ -264,16 +272,33 @@ def write_outputs(
     print(tables)
 
 
-def tables_from(path: Path) -> None:
-    """Write the tables and the plot again from a ``results.json``, next to it."""
-    record = json.loads(path.read_text())
-    extra = {k: v for k, v in record.items() if k not in ("header", "sweep", "results")}
-    markdown = path.parent / "results.md"
-    header = record.get("header") or (
-        markdown.read_text().splitlines()[0] + "\n" if markdown.is_file() else ""
-    )
-    sweep = record.get("sweep") or alpha_sweep()[1]
-    write_outputs(results_from_summary(record["results"]), sweep, path.parent, header, extra)
+def tables_from(paths: list[Path], out: Path | None = None) -> None:
+    """Write the tables and the plot again from ``results.json`` files.
+
+    One file: next to it (unless ``out``). Several (e.g. one run per family): their
+    families merged, into ``out``; a family in two files is an error, not a choice.
+    """
+    merged: dict[str, Any] = {}
+    headers: list[str] = []
+    extras: list[dict[str, Any]] = []
+    sweep: dict[str, str] | None = None
+    for path in paths:
+        record = json.loads(path.read_text())
+        extras.append({k: v for k, v in record.items() if k not in ("header", "sweep", "results")})
+        markdown = path.parent / "results.md"
+        headers.append(
+            record.get("header")
+            or (markdown.read_text().splitlines()[0] + "\n" if markdown.is_file() else "")
+        )
+        twice = sorted(set(merged) & set(record["results"]))
+        if twice:
+            raise SystemExit(f"{path}: families {twice} are also in an earlier --tables-from file")
+        merged.update(record["results"])
+        sweep = sweep or record.get("sweep")
+    target = out if out is not None else paths[0].parent
+    target.mkdir(parents=True, exist_ok=True)
+    extra = extras[0] if len(extras) == 1 else {"merged_from": [str(p) for p in paths], "runs": extras}
+    write_outputs(results_from_summary(merged), sweep or alpha_sweep()[1], target, "\n".join(headers), extra)
 
 
 if __name__ == "__main__":
