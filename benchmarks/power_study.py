@@ -80,24 +80,81 @@ def _seed_result(
     return results
 
 
-def paired_table(results: dict[int, dict[str, Any]]) -> str:
-    """Markdown: per variant and metric, the mean per-seed difference to the baseline and its interval."""
+CONSTANT_ROW = "constant (train-set mean)"
+
+
+def _mean_std(values: list[float]) -> str:
+    mean = sum(values) / len(values)
+    if len(values) < 2:
+        return f"{mean:.3f}"
+    std = (sum((v - mean) ** 2 for v in values) / (len(values) - 1)) ** 0.5
+    return f"{mean:.3f} ± {std:.3f}"
+
+
+def level_rows(results: dict[int, dict[str, Any]]) -> list[list[str]]:
+    """Per variant (and the constant depth): each metric's mean ± sample std over the seeds."""
     seeds = sorted(results)
-    lines = [
-        "| variant | metric | baseline mean | difference (variant - baseline) | 95 % interval | per seed |"
+    return [
+        [variant, *(_mean_std([results[s][variant]["test"][key] for s in seeds]) for key in METRICS)]
+        for variant in (*VARIANTS, CONSTANT_ROW)
     ]
-    lines.append("| --- | --- | --- | --- | --- | --- |")
+
+
+def paired_rows(results: dict[int, dict[str, Any]]) -> list[list[str]]:
+    """Per variant and metric: the baseline's mean, the mean per-seed difference and its interval."""
+    seeds = sorted(results)
+    rows = []
     for variant in (FULL_ROW, SOFT_ROW):
         for key, label in METRICS.items():
             base = [results[s][BASELINE_ROW]["test"][key] for s in seeds]
             values = [results[s][variant]["test"][key] for s in seeds]
             d = paired_difference(values, base)
-            per_seed = " / ".join(f"{x:+.3f}" for x in d.differences)
-            lines.append(
-                f"| {variant} | {label} | {sum(base) / len(base):.3f} | {d.mean:+.4f} | "
-                f"[{d.low:+.4f}, {d.high:+.4f}]{' *' if d.excludes_zero() else ''} | {per_seed} |"
+            rows.append(
+                [
+                    variant,
+                    label,
+                    f"{sum(base) / len(base):.3f}",
+                    f"{d.mean:+.4f}",
+                    f"[{d.low:+.4f}, {d.high:+.4f}]{' *' if d.excludes_zero() else ''}",
+                    " / ".join(f"{x:+.3f}" for x in d.differences),
+                ]
             )
-    return "\n".join(lines) + "\n\n(*: the interval excludes 0)\n"
+    return rows
+
+
+LEVEL_HEADER = ["variant", *METRICS.values()]
+PAIRED_HEADER = ["variant", "metric", "baseline mean", "variant - baseline", "95 % interval", "per seed"]
+STAR = "(*: the interval excludes 0)"
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows]) + "\n"
+
+
+def _rst(caption: str, header: list[str], rows: list[list[str]]) -> str:
+    lines = [f".. list-table:: {caption}", "   :header-rows: 1", ""]
+    for row in [header, *rows]:
+        lines += [f"   {'*' if i == 0 else ' '} - {cell if cell else chr(160)}" for i, cell in enumerate(row)]
+    return "\n".join(lines) + "\n"
+
+
+def paired_table(results: dict[int, dict[str, Any]]) -> str:
+    """Markdown: the variants' levels, then the paired differences to the baseline."""
+    return (
+        f"{_markdown(LEVEL_HEADER, level_rows(results))}\n"
+        f"{_markdown(PAIRED_HEADER, paired_rows(results))}\n{STAR}\n"
+    )
+
+
+def paired_rst(name: str, results: dict[int, dict[str, Any]]) -> str:
+    """The same two tables as reStructuredText list-tables (for the docs)."""
+    n = len(results)
+    return (
+        f"{_rst(f'{name}: test metrics, mean ± std over {n} seeds', LEVEL_HEADER, level_rows(results))}\n"
+        f"{_rst(f'{name}: paired differences to the Eq. 7 baseline', PAIRED_HEADER, paired_rows(results))}"
+        f"\n{STAR}\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -142,6 +199,7 @@ def main(argv: list[str] | None = None) -> None:
     started = time.perf_counter()
     record: dict[str, Any] = {"args": vars(args) | {"out": str(args.out)}, "data": {}}
     report = []
+    rst: list[str] = []
     curves: dict[str, Any] = {}
     for name in args.data:
         results = {
@@ -153,6 +211,7 @@ def main(argv: list[str] | None = None) -> None:
             "curves": {v: mean_curve([results[s][v]["curve"] for s in args.seeds]) for v in VARIANTS}
         }
         report.append(f"## {name}\n\n{paired_table(results)}")
+        rst.append(paired_rst(name, results))
     minutes = (time.perf_counter() - started) / 60
     # Kept seeds were trained earlier, maybe by other processes: report their own training time.
     trained = (
@@ -175,6 +234,7 @@ def main(argv: list[str] | None = None) -> None:
     record["minutes"] = minutes
     record["trained_minutes"] = trained
     (args.out / "results.md").write_text(header + "\n".join(report))
+    (args.out / "results.rst").write_text("\n".join(rst))
     (args.out / "results.json").write_text(json.dumps(record, indent=2, default=str))
     plot_curves(curves, args.out / "curves.png")
     print(header + "\n".join(report))
