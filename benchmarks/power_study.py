@@ -26,7 +26,9 @@ Each finished (data set, seed) is kept as ``<out>/<data>/seed<N>.json`` and reus
 by a later run with the same options, so an interrupted study resumes where it
 stopped, and seeds can be trained by separate processes (``--seeds 0 100`` in one,
 ``--seeds 200 300 400`` in another, both with one thread) before a last run with
-all seeds writes the tables from the kept results. ``--fresh`` ignores them.
+all seeds writes the tables from the kept results (or ``--kept``: every seed kept
+for each data set, whatever ``--seeds`` says; nothing is trained). ``--fresh``
+ignores them.
 """
 
 from __future__ import annotations
@@ -61,22 +63,35 @@ DATA: dict[str, tuple[str, dict[str, Any]]] = {
 METRICS = {"abs_rel": "Abs Rel", "a1": "δ<1.25", "normal_median": "median normal error°"}
 
 
+def _settings(base: TrainConfig, name: str, test_scenes: int) -> dict[str, Any]:
+    """What a kept seed's results depend on, as plain JSON values."""
+    settings = {"config": dataclasses.asdict(base), "data": DATA[name][1], "test_scenes": test_scenes}
+    return json.loads(json.dumps(settings, default=str))
+
+
+def _kept(out: Path, name: str, settings: dict[str, Any]) -> dict[int, dict[str, Any]]:
+    """Every seed of data set ``name`` kept under ``out`` with these settings."""
+    kept = {}
+    for path in sorted((out / name).glob("seed*.json")):
+        record = json.loads(path.read_text())
+        if record.get("settings") == settings:
+            kept[int(path.stem.removeprefix("seed"))] = record["results"]
+    return kept
+
+
 def _seed_result(
     base: TrainConfig, name: str, seed: int, out: Path, test_scenes: int, fresh: bool
 ) -> dict[str, Any]:
     """One seed's results for data set ``name``: kept ones if their options match, else trained."""
     family, options = DATA[name]
-    kept = out / name / f"seed{seed}.json"
-    settings = {"config": dataclasses.asdict(base), "data": options, "test_scenes": test_scenes}
-    settings = json.loads(json.dumps(settings, default=str))
-    if kept.exists() and not fresh:
-        record = json.loads(kept.read_text())
-        if record.get("settings") == settings:
-            print(f"  {name} seed {seed}: kept results from {kept}", flush=True)
-            return record["results"]
+    settings = _settings(base, name, test_scenes)
+    if not fresh and seed in (kept := _kept(out, name, settings)):
+        print(f"  {name} seed {seed}: kept results from {out / name / f'seed{seed}.json'}", flush=True)
+        return kept[seed]
     results = run_family_seed(base, family, seed, VARIANTS, out / name, test_scenes, options)
-    kept.parent.mkdir(parents=True, exist_ok=True)
-    kept.write_text(json.dumps({"settings": settings, "results": results}, indent=2, default=str))
+    path = out / name / f"seed{seed}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"settings": settings, "results": results}, indent=2, default=str))
     return results
 
 
@@ -172,6 +187,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--fresh", action="store_true", help="retrain seeds whose results are kept under --out"
     )
+    parser.add_argument(
+        "--kept",
+        action="store_true",
+        help="train nothing: tabulate, per data set, every seed kept under --out (ignores --seeds)",
+    )
     args = parser.parse_args(argv)
     size = {"height": 64, "width": 208, "net_width": QUICK.net_width}
     if args.quick:
@@ -200,15 +220,22 @@ def main(argv: list[str] | None = None) -> None:
     record: dict[str, Any] = {"args": vars(args) | {"out": str(args.out)}, "data": {}}
     report = []
     rst: list[str] = []
+    seeds_used: dict[str, list[int]] = {}
     curves: dict[str, Any] = {}
     for name in args.data:
-        results = {
-            seed: _seed_result(base, name, seed, args.out, args.test_scenes, args.fresh)
-            for seed in args.seeds
-        }
+        if args.kept:
+            results = _kept(args.out, name, _settings(base, name, args.test_scenes))
+            if not results:
+                parser.error(f"--kept: no results of {name} with these options under {args.out}")
+        else:
+            results = {
+                seed: _seed_result(base, name, seed, args.out, args.test_scenes, args.fresh)
+                for seed in args.seeds
+            }
+        seeds_used[name] = sorted(results)
         record["data"][name] = {str(s): r for s, r in results.items()}
         curves[name] = {
-            "curves": {v: mean_curve([results[s][v]["curve"] for s in args.seeds]) for v in VARIANTS}
+            "curves": {v: mean_curve([results[s][v]["curve"] for s in results]) for v in VARIANTS}
         }
         report.append(f"## {name}\n\n{paired_table(results)}")
         rst.append(paired_rst(name, results))
@@ -227,7 +254,7 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `python -m benchmarks.power_study {' '.join(sys.argv[1:] if argv is None else argv)}`; "
         f"{base.height}x{base.width}, net width {base.net_width}, "
         f"{base.stage1_steps} + {base.stage2_steps} steps (stage 1 shared), batch {base.batch_size}, "
-        f"seeds {args.seeds}, constant learning rate {base.learning_rate}, quick recipe objective; "
+        f"seeds {seeds_used}, constant learning rate {base.learning_rate}, quick recipe objective; "
         f"{torch.get_num_threads()} threads; {minutes:.1f} min for this run, "
         f"{trained:.1f} min of training and testing summed over all seeds' runs.\n\n"
     )
