@@ -150,7 +150,8 @@ def _markdown(header: list[str], rows: list[list[str]]) -> str:
 def _rst(caption: str, header: list[str], rows: list[list[str]]) -> str:
     lines = [f".. list-table:: {caption}", "   :header-rows: 1", ""]
     for row in [header, *rows]:
-        lines += [f"   {'*' if i == 0 else ' '} - {cell if cell else chr(160)}" for i, cell in enumerate(row)]
+        cells = [cell.replace("*", "\\*") if cell else chr(160) for cell in row]  # a star is markup in rst
+        lines += [f"   {'*' if i == 0 else ' '} - {cell}" for i, cell in enumerate(cells)]
     return "\n".join(lines) + "\n"
 
 
@@ -168,7 +169,7 @@ def paired_rst(name: str, results: dict[int, dict[str, Any]]) -> str:
     return (
         f"{_rst(f'{name}: test metrics, mean ± std over {n} seeds', LEVEL_HEADER, level_rows(results))}\n"
         f"{_rst(f'{name}: paired differences to the Eq. 7 baseline', PAIRED_HEADER, paired_rows(results))}"
-        f"\n{STAR}\n"
+        f"\n{STAR.replace('*', chr(92) + '*')}\n"
     )
 
 

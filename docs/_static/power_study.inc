@@ -47,7 +47,7 @@
      - median normal error°
      - 42.014
      - -4.7775
-     - [-6.2067, -3.4416] *
+     - [-6.2067, -3.4416] \*
      - -7.169 / -3.074 / -3.471 / -6.056 / -4.117
    * - Ours (full, d-n alpha = 1)
      - Abs Rel
@@ -65,10 +65,10 @@
      - median normal error°
      - 42.014
      - -4.6179
-     - [-6.6462, -3.3972] *
+     - [-6.6462, -3.3972] \*
      - -8.653 / -3.909 / -3.284 / -3.255 / -3.989
 
-(*: the interval excludes 0)
+(\*: the interval excludes 0)
 
 .. list-table:: room-stride5: test metrics, mean ± std over 3 seeds
    :header-rows: 1
@@ -140,7 +140,7 @@
      - [+0.0000, +0.5000]
      - +0.500 / +0.000 / +0.000
 
-(*: the interval excludes 0)
+(\*: the interval excludes 0)
 
 .. list-table:: room-stride10: test metrics, mean ± std over 3 seeds
    :header-rows: 1
@@ -212,4 +212,4 @@
      - [-0.1143, +0.0000]
      - -0.114 / +0.000 / +0.000
 
-(*: the interval excludes 0)
+(\*: the interval excludes 0)
