@@ -99,3 +99,12 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"  # noqa: E731
     sep = "| " + " | ".join("-" * w for w in widths) + " |"
     return "\n".join([line(header), sep, *(line(r) for r in rows)])
+
+
+def rst_table(header: list[str], rows: list[list[str]], caption: str = "") -> str:
+    """A reStructuredText list-table (for the docs); stars are escaped, empty cells kept."""
+    lines = [f".. list-table:: {caption}".rstrip(), "   :header-rows: 1", ""]
+    for row in [header, *rows]:
+        cells = [cell.replace("*", "\\*") if cell else chr(160) for cell in row]
+        lines += [f"   {'*' if i == 0 else ' '} - {cell}" for i, cell in enumerate(cells)]
+    return "\n".join(lines) + "\n"

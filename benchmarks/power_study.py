@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -43,6 +44,7 @@ from typing import Any
 
 import torch
 
+from benchmarks.harness import markdown_table, rst_table
 from benchmarks.reproduce import plot_curves, run_family_seed
 from depthnormal.sfm import ABLATIONS, BASELINE_ROW, FULL_ROW, QUICK, TrainConfig, mean_curve
 from depthnormal.sfm.paired import paired_difference
@@ -69,13 +71,20 @@ def _settings(base: TrainConfig, name: str, test_scenes: int) -> dict[str, Any]:
     return json.loads(json.dumps(settings, default=str))
 
 
+def _read_kept(path: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
+    """The results kept at ``path`` if they were made with these settings."""
+    if not path.is_file():
+        return None
+    record = json.loads(path.read_text())
+    return record["results"] if record.get("settings") == settings else None
+
+
 def _kept(out: Path, name: str, settings: dict[str, Any]) -> dict[int, dict[str, Any]]:
     """Every seed of data set ``name`` kept under ``out`` with these settings."""
     kept = {}
     for path in sorted((out / name).glob("seed*.json")):
-        record = json.loads(path.read_text())
-        if record.get("settings") == settings:
-            kept[int(path.stem.removeprefix("seed"))] = record["results"]
+        if (results := _read_kept(path, settings)) is not None:
+            kept[int(path.stem.removeprefix("seed"))] = results
     return kept
 
 
@@ -85,11 +94,11 @@ def _seed_result(
     """One seed's results for data set ``name``: kept ones if their options match, else trained."""
     family, options = DATA[name]
     settings = _settings(base, name, test_scenes)
-    if not fresh and seed in (kept := _kept(out, name, settings)):
-        print(f"  {name} seed {seed}: kept results from {out / name / f'seed{seed}.json'}", flush=True)
-        return kept[seed]
-    results = run_family_seed(base, family, seed, VARIANTS, out / name, test_scenes, options)
     path = out / name / f"seed{seed}.json"
+    if not fresh and (kept := _read_kept(path, settings)) is not None:
+        print(f"  {name} seed {seed}: kept results from {path}", flush=True)
+        return kept
+    results = run_family_seed(base, family, seed, VARIANTS, out / name, test_scenes, options)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"settings": settings, "results": results}, indent=2, default=str))
     return results
@@ -99,11 +108,9 @@ CONSTANT_ROW = "constant (train-set mean)"
 
 
 def _mean_std(values: list[float]) -> str:
-    mean = sum(values) / len(values)
     if len(values) < 2:
-        return f"{mean:.3f}"
-    std = (sum((v - mean) ** 2 for v in values) / (len(values) - 1)) ** 0.5
-    return f"{mean:.3f} ± {std:.3f}"
+        return f"{values[0]:.3f}"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
 
 
 def level_rows(results: dict[int, dict[str, Any]]) -> list[list[str]]:
@@ -142,34 +149,22 @@ PAIRED_HEADER = ["variant", "metric", "baseline mean", "variant - baseline", "95
 STAR = "(*: the interval excludes 0)"
 
 
-def _markdown(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows]) + "\n"
-
-
-def _rst(caption: str, header: list[str], rows: list[list[str]]) -> str:
-    lines = [f".. list-table:: {caption}", "   :header-rows: 1", ""]
-    for row in [header, *rows]:
-        cells = [cell.replace("*", "\\*") if cell else chr(160) for cell in row]  # a star is markup in rst
-        lines += [f"   {'*' if i == 0 else ' '} - {cell}" for i, cell in enumerate(cells)]
-    return "\n".join(lines) + "\n"
-
-
 def paired_table(results: dict[int, dict[str, Any]]) -> str:
     """Markdown: the variants' levels, then the paired differences to the baseline."""
     return (
-        f"{_markdown(LEVEL_HEADER, level_rows(results))}\n"
-        f"{_markdown(PAIRED_HEADER, paired_rows(results))}\n{STAR}\n"
+        f"{markdown_table(LEVEL_HEADER, level_rows(results))}\n\n"
+        f"{markdown_table(PAIRED_HEADER, paired_rows(results))}\n\n{STAR}\n"
     )
 
 
 def paired_rst(name: str, results: dict[int, dict[str, Any]]) -> str:
     """The same two tables as reStructuredText list-tables (for the docs)."""
-    n = len(results)
+    levels = f"{name}: test metrics, mean ± std over {len(results)} seeds"
+    paired = f"{name}: paired differences to the Eq. 7 baseline"
+    star = STAR.replace("*", "\\*")  # a star is markup in rst
     return (
-        f"{_rst(f'{name}: test metrics, mean ± std over {n} seeds', LEVEL_HEADER, level_rows(results))}\n"
-        f"{_rst(f'{name}: paired differences to the Eq. 7 baseline', PAIRED_HEADER, paired_rows(results))}"
-        f"\n{STAR.replace('*', chr(92) + '*')}\n"
+        f"{rst_table(LEVEL_HEADER, level_rows(results), levels)}\n"
+        f"{rst_table(PAIRED_HEADER, paired_rows(results), paired)}\n{star}\n"
     )
 
 

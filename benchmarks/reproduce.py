@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--out", type=Path, default=Path("runs/reproduce"))
+    parser.add_argument("--out", type=Path, default=None, help="default: runs/reproduce")
     parser.add_argument("--families", nargs="+", default=["street", "room"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 100, 200])
     parser.add_argument("--height", type=int, default=64)
@@ -204,11 +204,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     if args.tables_from is not None:
-        explicit_out = any(
-            a == "--out" or a.startswith("--out=") for a in (sys.argv[1:] if argv is None else argv)
-        )
-        tables_from(args.tables_from, args.out if explicit_out or len(args.tables_from) > 1 else None)
+        if args.out is None and len(args.tables_from) > 1:
+            parser.error("--tables-from with several files needs --out")
+        tables_from(args.tables_from, args.out)
         return
+    args.out = args.out or Path("runs/reproduce")
     if args.quick:
         args.families, args.seeds, args.height, args.width, args.net_width = ["street"], [0], 32, 104, 0.125
         args.stage1_steps, args.stage2_steps, args.val_every, args.test_scenes = 20, 10, 10, 2
