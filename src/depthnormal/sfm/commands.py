@@ -73,8 +73,8 @@ def _plain(text: str) -> str:
 def _metavar(name: str, kind: type) -> str:
     if name.endswith("_dir"):
         return "DIR"
-    if name in ("intrinsics", "calibration"):
-        return {"intrinsics": "INTRINSICS", "calibration": "FILE"}[name]
+    if name in ("intrinsics", "calibration", "init_from"):
+        return {"intrinsics": "INTRINSICS", "calibration": "FILE", "init_from": "CHECKPOINT"}[name]
     return {int: "N", float: "X"}.get(kind, "TEXT")
 
 

@@ -115,6 +115,12 @@ class TrainConfig:
         max_minutes: optional wall-clock budget; the run checkpoints and stops when
             it is exceeded (such a run is not resumable step-for-step).
         seed: seed of the weights and of the batch order.
+        init_from: a run's ``checkpoint.pt`` whose network weights start this run
+            (fine-tuning, e.g. on your own video from a network trained on the
+            synthetic scenes); the optimizer, the step and the schedule start afresh.
+            Its networks must have this run's ``net_width``, ``sequence_length`` and
+            ``explainability``. Checked before any work; ignored when resuming (the
+            weights then come from the resumed checkpoint). None: random weights.
         objective: the objective of stage 2; stage 1 uses it with
             ``depth_normal=False`` (:meth:`stage_objective`).
         out_dir: run directory.
@@ -188,6 +194,7 @@ class TrainConfig:
     stage2_steps: int = 300
     max_minutes: float | None = None
     seed: int = 0
+    init_from: str | None = None
     objective: ObjectiveConfig = QUICK_OBJECTIVE
     out_dir: str = "runs/main"
     log_every: int = 25

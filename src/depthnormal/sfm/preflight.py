@@ -1,4 +1,8 @@
-"""What a run checks before any work: the device, Pillow where images are read, the checkpoint to resume."""
+"""What a run checks before any work: the device, Pillow where images are read, the checkpoints to read.
+
+The checkpoints are the one to resume from and the one whose weights start a fine-tuning run
+(``init_from``).
+"""
 
 from __future__ import annotations
 
@@ -70,3 +74,47 @@ def resumable_checkpoint(
             f"{config.stage2_steps} steps) has already reached: raise --stage2-steps to train further"
         )
     return restored
+
+
+#: The fields that decide the networks' shapes: weights fit a run only where these agree.
+_ARCHITECTURE = ("net_width", "sequence_length", "explainability")
+
+
+def initial_weights(config: TrainConfig, device: torch.device) -> RunCheckpoint | None:
+    """The checked checkpoint of ``config.init_from`` (None without one).
+
+    Raises:
+        ValueError: naming ``init_from`` and the file, when it is missing, damaged, or
+            its networks do not fit ``config`` (another ``net_width``, ``sequence_length``
+            or ``explainability``).
+
+    Example:
+        >>> import dataclasses
+        >>> from depthnormal.sfm import QUICK
+        >>> config = dataclasses.replace(QUICK, init_from="no/such/checkpoint.pt")
+        >>> initial_weights(config, torch.device("cpu"))
+        Traceback (most recent call last):
+        ...
+        ValueError: init_from: no/such/checkpoint.pt does not exist
+    """
+    if config.init_from is None:
+        return None
+    path = config.init_from
+    if not os.path.isfile(path):
+        raise ValueError(
+            f"init_from: {path} does not exist"
+            if not os.path.exists(path)
+            else f"init_from: {path} is not a file"
+        )
+    try:
+        initial = read_run_checkpoint(path, resume=False, pose=True, map_location=device)
+    except ValueError as err:
+        raise ValueError(f"init_from: {err}") from None
+    different = [
+        f"{name}={getattr(initial.config, name)!r} there, {getattr(config, name)!r} here"
+        for name in _ARCHITECTURE
+        if getattr(initial.config, name) != getattr(config, name)
+    ]
+    if different:
+        raise ValueError(f"init_from: the networks of {path} do not fit this run: {'; '.join(different)}")
+    return initial

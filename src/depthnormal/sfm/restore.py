@@ -60,7 +60,11 @@ class RunCheckpoint:
 
 
 def read_run_checkpoint(
-    path: str | os.PathLike[str], *, resume: bool, map_location: str | torch.device = "cpu"
+    path: str | os.PathLike[str],
+    *,
+    resume: bool,
+    pose: bool = False,
+    map_location: str | torch.device = "cpu",
 ) -> RunCheckpoint:
     """Load and check a run's checkpoint (see the module notes).
 
@@ -68,6 +72,8 @@ def read_run_checkpoint(
         path: the checkpoint file.
         resume: also check what resuming needs (pose network, optimizer, RNG states);
             otherwise only what evaluating the depth network needs.
+        pose: also read the pose network's weights (what starting a run from the
+            checkpoint's weights needs); implied by ``resume``.
         map_location: where to load the tensors.
 
     Returns:
@@ -90,11 +96,12 @@ def read_run_checkpoint(
     """
     p = Path(path)
     state = load_checkpoint(p, map_location=map_location)
-    needed = ["step", "config", "disp_net"] + (["pose_net", "optimizer", "rng"] if resume else [])
+    needed = ["step", "config", "disp_net"] + (["pose_net"] if resume or pose else [])
+    needed += ["optimizer", "rng"] if resume else []
     missing = [k for k in needed if k not in state]
     if missing:
         names = " and ".join(f"{k!r} ({_WHY[k]})" for k in missing)
-        purpose = "resumed" if resume else "evaluated"
+        purpose = "resumed" if resume else "trained from" if pose else "evaluated"
         raise ValueError(f"{p} is missing {names}: it cannot be {purpose}")
     if not isinstance(state["config"], dict):
         raise ValueError(f"{p}: its configuration is a {type(state['config']).__name__}, not a dict")
@@ -112,11 +119,14 @@ def read_run_checkpoint(
             f"{p}: its step {step} is beyond its schedule ({config.stage1_steps} + "
             f"{config.stage2_steps} = {config.total_steps} steps)"
         )
-    disp, pose = _skeletons(config)
+    disp, pose_skeleton = _skeletons(config)
     checked = RunCheckpoint(p, step, config, _weights(p, "disp_net", state["disp_net"], disp, config))
+    if resume or pose:
+        checked.pose_net = _weights(p, "pose_net", state["pose_net"], pose_skeleton, config)
     if resume:
-        checked.pose_net = _weights(p, "pose_net", state["pose_net"], pose, config)
-        checked.optimizer = _optimizer(p, state["optimizer"], [*disp.parameters(), *pose.parameters()])
+        checked.optimizer = _optimizer(
+            p, state["optimizer"], [*disp.parameters(), *pose_skeleton.parameters()]
+        )
         try:
             rng_state_tuples(state["rng"])
         except ValueError as err:

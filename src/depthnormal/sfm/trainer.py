@@ -64,7 +64,7 @@ from depthnormal.sfm.guard import (
 )
 from depthnormal.sfm.models import DispNet, PoseExpNet
 from depthnormal.sfm.pending import PendingSteps
-from depthnormal.sfm.preflight import require_pillow, resumable_checkpoint, run_device
+from depthnormal.sfm.preflight import initial_weights, require_pillow, resumable_checkpoint, run_device
 from depthnormal.sfm.preview import training_preview
 from depthnormal.sfm.rng import capture_rng_state, restore_rng_state
 from depthnormal.sfm.rundir import check_run_dir, clear_run, same_run
@@ -193,6 +193,7 @@ def train(
     if config.data != "synthetic" and datasets is None:
         require_pillow("reading KITTI images" if config.data == "kitti" else "reading the frames")
     restored = resumable_checkpoint(resume, config, device)
+    initial = initial_weights(config, device) if restored is None else None
     out = Path(config.out_dir)
     check_run_dir(out, resume=Path(resume) if resume is not None else None, overwrite=overwrite)
     own_run = resume is not None and same_run(out, Path(resume))
@@ -217,6 +218,9 @@ def train(
     optimizer = make_adam(
         params, config.adam, lr=config.learning_rate, betas=(config.beta1, config.beta2), eps=config.adam_eps
     )
+    if initial is not None:  # fine-tuning: the weights only; the optimizer and the schedule start afresh
+        disp_net.load_state_dict(initial.disp_net)
+        pose_net.load_state_dict(initial.pose_net)  # type: ignore[arg-type]
     if restored is not None:
         disp_net.load_state_dict(restored.disp_net)
         pose_net.load_state_dict(restored.pose_net)  # type: ignore[arg-type]
