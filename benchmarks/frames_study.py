@@ -8,16 +8,23 @@ camera moves about 1.7 cm a frame; real hand-held footage is slower still) after
 is the held-out test video. For each variant of
 :class:`~depthnormal.sfm.data.frames.FrameFolder` -- every frame at stride 1, static
 frames dropped, strides (1, 2, 4), frame stride 5, the dropped frames at strides
-(1, 2, 4), and stride 1 at twice the resolution -- the quick recipe trains the same
-number of steps from the same seed (``depthnormal.sfm.train`` with the datasets given),
-and the script prints Markdown tables of Abs Rel, delta < 1.25 and the median normal
-error (from the predicted depth) on the held-out video and on the training video
-itself (what a user training on their own video gets), beside the constant-depth
-baseline; all under median scaling at the videos' resolution.
+(1, 2, 4), stride 1 at twice the resolution, strides (4, 8, 16) and (8, 16, 32) -- the
+quick recipe trains the same number of steps from the same seed
+(``depthnormal.sfm.train`` with the datasets given). The "from the street network"
+variants start instead from a network trained on the synthetic street scenes
+(``init_from``; the quick recipe's main job, trained first unless ``--pretrained``
+names its checkpoint), at the quick recipe's learning rate or at 1e-4, and one row
+scores that network as it is. The script prints Markdown tables of Abs Rel,
+delta < 1.25, the median normal error (from the predicted depth) and the depth order
+(Spearman's rank correlation of predicted and true depth: +1 right, 0 flat, -1 near
+and far swapped) on the held-out video and on the training video itself (what a user
+training on their own video gets), beside the constant-depth baseline; all under
+median scaling at the videos' resolution.
 
 Usage::
 
     python -m benchmarks.frames_study --out runs/frames_study        # the study
+    python -m benchmarks.frames_study --variants "strides 4, 8, 16;strides 8, 16, 32"   # some rows
     python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
@@ -43,9 +50,17 @@ import torch
 from PIL import Image
 
 from benchmarks.harness import machine, markdown_table
-from depthnormal.sfm import QUICK, constant_predictor, evaluate_dataset, evaluate_predictor, train
+from depthnormal.sfm import (
+    QUICK,
+    build_models,
+    constant_predictor,
+    evaluate_dataset,
+    evaluate_predictor,
+    train,
+)
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder, frame_changes
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.synthetic import SyntheticSequence, Trajectory, Wave, make_scene, render_frame
 from depthnormal.synthetic.export import write_frames
 
@@ -178,7 +193,9 @@ def measure_static(seeds: list[int], frames: int) -> None:
     print(markdown_table(header, rows))
 
 
-#: The variants: FrameFolder options and the training size.
+#: The variants: FrameFolder options, the training size, and how training starts ("pretrained":
+#: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
+#: as it is).
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
     "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
@@ -186,17 +203,67 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "frame stride 5": {"strides": 5},
     "dropped + strides 1, 2, 4": {"strides": (1, 2, 4), "static_threshold": STATIC_THRESHOLD},
     f"stride 1 at {HIGH_SIZE[0]}x{HIGH_SIZE[1]}": {"strides": 1, "size": HIGH_SIZE},
+    "strides 4, 8, 16": {"strides": (4, 8, 16)},
+    "strides 8, 16, 32": {"strides": (8, 16, 32)},
+    "street network, not trained on the video": {"strides": 1, "pretrained": True, "train": False},
+    "from the street network, strides 1, 2, 4": {"strides": (1, 2, 4), "pretrained": True},
+    "from the street network, strides 4, 8, 16": {"strides": (4, 8, 16), "pretrained": True},
+    "from the street network, strides 1, 2, 4, lr 1e-4": {
+        "strides": (1, 2, 4),
+        "pretrained": True,
+        "learning_rate": 1e-4,
+    },
+    "from the street network, strides 4, 8, 16, lr 1e-4": {
+        "strides": (4, 8, 16),
+        "pretrained": True,
+        "learning_rate": 1e-4,
+    },
 }
 
 
-def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
+def depth_order(disp_net: torch.nn.Module, data: list[dict[str, Any]], size: tuple[int, int]) -> float:
+    """Mean over frames of Spearman's rank correlation between predicted and true depth.
+
+    +1: the predicted depth orders the pixels as the true depth does; 0: a flat or
+    unrelated map; -1: near and far swapped. Median scaling cannot change it.
+    """
+    correlations = []
+    with torch.no_grad():
+        for item in data:
+            image = torch.nn.functional.interpolate(
+                item["image"][None], size=size, mode="bilinear", align_corners=False, antialias=True
+            )
+            depth = 1.0 / disp_net(image)[0]
+            depth = torch.nn.functional.interpolate(
+                depth, size=item["depth"].shape[-2:], mode="bilinear", align_corners=False
+            )
+            valid = item["valid"].reshape(-1)
+            ranks = [
+                torch.argsort(torch.argsort(d.reshape(-1)[valid])).double() for d in (depth, item["depth"])
+            ]
+            correlations.append(float(torch.corrcoef(torch.stack(ranks))[0, 1]))
+    return float(np.mean(correlations))
+
+
+def _row(name: str, snippets: str, metrics: dict[str, float], order: float | None) -> list[str]:
     return [
         name,
         snippets,
         f"{metrics['abs_rel']:.4f}",
         f"{metrics['a1']:.4f}",
         f"{metrics['normal_median']:.2f}",
+        "" if order is None else f"{order:+.2f}",
     ]
+
+
+def street_network(args: argparse.Namespace, out: Path) -> Path:
+    """The checkpoint that the "from the street network" variants start from (trained here without one)."""
+    if args.pretrained is not None:
+        return args.pretrained
+    config = dataclasses.replace(
+        QUICK, seed=args.seed, out_dir=str(out / "runs" / "street_network"), val_every=0, preview_every=0
+    )
+    return train(config, progress=False, overwrite=True).checkpoint
 
 
 def run_study(args: argparse.Namespace, out: Path) -> None:
@@ -218,34 +285,47 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     )  # fmt: skip
     tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
     for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
-        tables[evaluated].append(_row("constant depth", "", evaluate_predictor(constant_predictor(), data)))
+        constant = evaluate_predictor(constant_predictor(), data)
+        tables[evaluated].append(_row("constant depth", "", constant, None))
+    names = list(VARIANTS) if args.variants is None else args.variants
+    pretrained = street_network(args, out) if any(VARIANTS[n].get("pretrained") for n in names) else None
     timings = []
-    for name, options in VARIANTS.items():
-        options = dict(options)
+    for name in names:
+        options = dict(VARIANTS[name])
         size = options.pop("size", TRAIN_SIZE)
+        init_from = str(pretrained) if options.pop("pretrained", False) else None
+        learning_rate = options.pop("learning_rate", base.learning_rate)
+        trains = options.pop("train", True)
         t0 = time.perf_counter()
         try:
             snippets = FrameFolder(train_dir.frames, size=size, **options)
         except ValueError as err:  # too few frames kept for the strides: say so in the tables
             for rows in tables.values():
-                rows.append([name, f"n/a: {err}", "", "", ""])
+                rows.append([name, f"n/a: {err}", "", "", "", ""])
             continue
         config = dataclasses.replace(
             base,
             height=size[0],
             width=size[1],
+            learning_rate=learning_rate,
+            init_from=init_from,
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
         )
-        result = train(config, progress=False, datasets=(snippets, None), overwrite=True)
-        result.disp_net.eval()
-        kept = sum(len(k) for k in snippets.kept)
-        label = f"{len(snippets)} ({kept} of {args.frames} frames)"
+        if trains:
+            result = train(config, progress=False, datasets=(snippets, None), overwrite=True)
+            disp_net = result.disp_net
+            label = f"{len(snippets)} ({sum(len(k) for k in snippets.kept)} of {args.frames} frames)"
+            timings.append(
+                f"{name}: {time.perf_counter() - t0:.0f} s ({result.seconds / result.steps:.3f} s/step)"
+            )
+        else:
+            disp_net, _ = build_models(config)
+            disp_net.load_state_dict(read_run_checkpoint(str(pretrained), resume=False).disp_net)
+            label = "none"
+        disp_net.eval()
         for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
-            metrics = evaluate_dataset(result.disp_net, data, input_size=size)
-            tables[evaluated].append(_row(name, label, metrics))
-        timings.append(
-            f"{name}: {time.perf_counter() - t0:.0f} s ({result.seconds / result.steps:.3f} s/step)"
-        )
+            metrics = evaluate_dataset(disp_net, data, input_size=size)
+            tables[evaluated].append(_row(name, label, metrics, depth_order(disp_net, data, size)))
     flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
     print(f"{machine()}")
     print(
@@ -253,9 +333,12 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
         f"{flow:.2f} px/frame at 128 wide); {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
-        f"{args.steps - steps1} steps, seed {args.seed}; median scaling, cap 80 m\n"
+        f"{args.steps - steps1} steps, seed {args.seed}; median scaling, cap 80 m"
     )
-    header = ["variant", "snippets", "Abs Rel", "δ<1.25", "normal median°"]
+    if pretrained is not None:
+        print(f"the street network: {pretrained}")
+    print()
+    header = ["variant", "snippets", "Abs Rel", "δ<1.25", "normal median°", "depth order ρ"]
     for evaluated, rows in tables.items():
         print(f"**{evaluated}**\n\n{markdown_table(header, rows)}\n")
     print(f"rendering {rendered:.0f} s; " + "; ".join(timings))
@@ -280,7 +363,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--measure-static", action="store_true", help="print the static-frame measurement only"
     )
+    parser.add_argument(
+        "--variants",
+        type=lambda text: [name.strip() for name in text.split(";") if name.strip()],
+        default=None,
+        help="semicolon-separated subset of the variants (default: all): " + "; ".join(VARIANTS),
+    )
+    parser.add_argument(
+        "--pretrained",
+        type=Path,
+        default=None,
+        help="the street network's checkpoint for the 'from the street network' variants (e.g. the "
+        "main job's runs/main/checkpoint.pt); default: train one first with the quick recipe",
+    )
     args = parser.parse_args(argv)
+    unknown = [name for name in args.variants or [] if name not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
     if args.static is None:
         args.static = args.frames // 3
     if args.test_frames is None:
