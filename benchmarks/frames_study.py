@@ -60,7 +60,7 @@ from depthnormal.sfm import (
 )
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder, frame_changes
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
-from depthnormal.sfm.restore import read_run_checkpoint
+from depthnormal.sfm.preflight import initial_weights
 from depthnormal.synthetic import SyntheticSequence, Trajectory, Wave, make_scene, render_frame
 from depthnormal.synthetic.export import write_frames
 
@@ -320,7 +320,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             )
         else:
             disp_net, _ = build_models(config)
-            disp_net.load_state_dict(read_run_checkpoint(str(pretrained), resume=False).disp_net)
+            disp_net.load_state_dict(initial_weights(config, torch.device("cpu")).disp_net)  # type: ignore[union-attr]
             label = "none"
         disp_net.eval()
         for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
