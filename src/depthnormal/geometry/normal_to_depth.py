@@ -40,7 +40,7 @@ it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
 
 from __future__ import annotations
 
-from typing import Literal, overload
+from typing import Any, Literal, overload
 
 import torch
 from torch import Tensor, nn
@@ -373,33 +373,17 @@ class NormalToDepth(nn.Module):
 
         See :func:`normal_to_depth`.
         """
-        a, n, d, r, e = self.alpha, self.neighbors, self.dilation, self.max_ratio, self.eps
+        options: dict[str, Any] = {
+            "alpha": self.alpha,
+            "neighbors": self.neighbors,
+            "dilation": self.dilation,
+            "max_ratio": self.max_ratio,
+            "eps": self.eps,
+            "detach_normals": self.detach_normals,
+        }
         if valid is None:
-            return normal_to_depth(
-                depth,
-                normals,
-                intrinsics,
-                image,
-                alpha=a,
-                neighbors=n,
-                dilation=d,
-                max_ratio=r,
-                eps=e,
-                detach_normals=self.detach_normals,
-            )
-        return normal_to_depth(
-            depth,
-            normals,
-            intrinsics,
-            image,
-            valid=valid,
-            alpha=a,
-            neighbors=n,
-            dilation=d,
-            max_ratio=r,
-            eps=e,
-            detach_normals=self.detach_normals,
-        )
+            return normal_to_depth(depth, normals, intrinsics, image, **options)
+        return normal_to_depth(depth, normals, intrinsics, image, valid=valid, **options)
 
     def extra_repr(self) -> str:
         """The options, for ``repr``."""
