@@ -16,10 +16,11 @@ variants start instead from a network trained on the synthetic street scenes
 names its checkpoint), at the quick recipe's learning rate or at 1e-4, and one row
 scores that network as it is. The script prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
-(Spearman's rank correlation of predicted and true depth: +1 right, 0 flat, -1 near
-and far swapped) on the held-out video and on the training video itself (what a user
-training on their own video gets), beside the constant-depth baseline; all under
-median scaling at the videos' resolution.
+(:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
+true depth: +1 right, 0 flat, -1 near and far swapped) on the held-out video and on
+the training video itself (what a user training on their own video gets), beside the
+constant-depth baseline; all under median scaling at the videos' resolution, as
+``depthnormal evaluate`` computes them.
 
 Usage::
 
@@ -221,38 +222,14 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def depth_order(disp_net: torch.nn.Module, data: list[dict[str, Any]], size: tuple[int, int]) -> float:
-    """Mean over frames of Spearman's rank correlation between predicted and true depth.
-
-    +1: the predicted depth orders the pixels as the true depth does; 0: a flat or
-    unrelated map; -1: near and far swapped. Median scaling cannot change it.
-    """
-    correlations = []
-    with torch.no_grad():
-        for item in data:
-            image = torch.nn.functional.interpolate(
-                item["image"][None], size=size, mode="bilinear", align_corners=False, antialias=True
-            )
-            depth = 1.0 / disp_net(image)[0]
-            depth = torch.nn.functional.interpolate(
-                depth, size=item["depth"].shape[-2:], mode="bilinear", align_corners=False
-            )
-            valid = item["valid"].reshape(-1)
-            ranks = [
-                torch.argsort(torch.argsort(d.reshape(-1)[valid])).double() for d in (depth, item["depth"])
-            ]
-            correlations.append(float(torch.corrcoef(torch.stack(ranks))[0, 1]))
-    return float(np.mean(correlations))
-
-
-def _row(name: str, snippets: str, metrics: dict[str, float], order: float | None) -> list[str]:
+def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
     return [
         name,
         snippets,
         f"{metrics['abs_rel']:.4f}",
         f"{metrics['a1']:.4f}",
         f"{metrics['normal_median']:.2f}",
-        "" if order is None else f"{order:+.2f}",
+        f"{metrics['depth_order']:+.2f}",
     ]
 
 
@@ -286,7 +263,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
     for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
         constant = evaluate_predictor(constant_predictor(), data)
-        tables[evaluated].append(_row("constant depth", "", constant, None))
+        tables[evaluated].append(_row("constant depth", "", constant))
     names = list(VARIANTS) if args.variants is None else args.variants
     pretrained = street_network(args, out) if any(VARIANTS[n].get("pretrained") for n in names) else None
     timings = []
@@ -325,7 +302,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         disp_net.eval()
         for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
             metrics = evaluate_dataset(disp_net, data, input_size=size)
-            tables[evaluated].append(_row(name, label, metrics, depth_order(disp_net, data, size)))
+            tables[evaluated].append(_row(name, label, metrics))
     flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
     print(f"{machine()}")
     print(

@@ -60,7 +60,9 @@ LABELS = {
     "rmse": "RMSE",
     "a1": "δ<1.25",
     "normal_median": "normal median°",
+    "depth_order": "depth order ρ",
 }
+FORMATS = {"normal_median": "{:.1f}", "depth_order": "{:+.2f}"}
 
 
 def phone_video(family: str = "street"):
@@ -98,10 +100,7 @@ def metrics_include(path: pathlib.Path) -> str:
     lines += [f"     - {label}" for label in LABELS.values()]
     for name, metrics in results.items():
         lines.append(f"   * - {name}")
-        lines += [
-            f"     - {metrics[key]:.3f}" if key != "normal_median" else f"     - {metrics[key]:.1f}"
-            for key in LABELS
-        ]
+        lines += ["     - " + FORMATS.get(key, "{:.3f}").format(metrics[key]) for key in LABELS]
     return "\n".join(lines) + "\n"
 
 

@@ -1,4 +1,4 @@
-"""Evaluation metrics: KITTI-protocol depth metrics and surface-normal angular errors."""
+"""Evaluation metrics: KITTI-protocol depth metrics, depth order and surface-normal angular errors."""
 
 from depthnormal.metrics.depth import DEPTH_METRICS, crop_mask, depth_metrics
 from depthnormal.metrics.normal import (
@@ -7,6 +7,7 @@ from depthnormal.metrics.normal import (
     normal_metrics,
     normal_metrics_from_errors,
 )
+from depthnormal.metrics.order import depth_order
 
 __all__ = [
     "DEPTH_METRICS",
@@ -14,6 +15,7 @@ __all__ = [
     "angular_errors",
     "crop_mask",
     "depth_metrics",
+    "depth_order",
     "normal_metrics",
     "normal_metrics_from_errors",
 ]

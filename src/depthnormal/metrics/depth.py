@@ -103,17 +103,8 @@ def depth_metrics(
         >>> float(m["abs_rel"]) < 1e-6, float(m["a1"])
         (True, 1.0)
     """
-    check_map(prediction, "prediction", channels=1)
-    check_like(ground_truth, "ground_truth", prediction, "prediction", channels=1)
-    valid = check_mask(valid, "valid", prediction, "prediction")
-    if not 0 <= min_depth < max_depth:
-        raise ValueError(f"need 0 <= min_depth < max_depth, got {min_depth} and {max_depth}")
-    b, _, h, w = prediction.shape
-    mask = (ground_truth > min_depth) & (ground_truth < max_depth)
-    if valid is not None:
-        mask = mask & valid.bool()
-    if crop is not None:
-        mask = mask & crop_mask(h, w, crop, prediction.device)
+    mask = evaluated_pixels(prediction, ground_truth, valid, min_depth, max_depth, crop)
+    b = prediction.shape[0]
     if checks_enabled():
         non_positive = int(((prediction <= 0) & mask).sum())
         if non_positive:
@@ -142,3 +133,29 @@ def depth_metrics(
     if not per_image:
         out = {name: (v.mean() if name != "scale" else v) for name, v in out.items()}
     return out
+
+
+def evaluated_pixels(
+    prediction: Tensor,
+    ground_truth: Tensor,
+    valid: Tensor | None,
+    min_depth: float,
+    max_depth: float,
+    crop: Crop | None,
+) -> Tensor:
+    """Check the inputs of a depth metric; bool ``(B, 1, H, W)`` of the pixels it evaluates.
+
+    Those with ``min_depth < ground_truth < max_depth``, inside ``valid`` and the crop.
+    """
+    check_map(prediction, "prediction", channels=1)
+    check_like(ground_truth, "ground_truth", prediction, "prediction", channels=1)
+    valid = check_mask(valid, "valid", prediction, "prediction")
+    if not 0 <= min_depth < max_depth:
+        raise ValueError(f"need 0 <= min_depth < max_depth, got {min_depth} and {max_depth}")
+    _, _, h, w = prediction.shape
+    mask = (ground_truth > min_depth) & (ground_truth < max_depth)
+    if valid is not None:
+        mask = mask & valid.bool()
+    if crop is not None:
+        mask = mask & crop_mask(h, w, crop, prediction.device)
+    return mask

@@ -6,7 +6,9 @@ resolution, and optionally ``normals`` ``(3, H, W)`` and ``valid``
 ``(1, H, W)`` (where normals and depth count). The network sees the image at its
 own input size; its depth is resized (bilinearly) to the ground truth's size,
 as the protocol of Eigen et al. does, then :func:`~depthnormal.metrics.depth_metrics`
-applies median scaling, the depth cap and the crop, averaging per image. Normals
+applies median scaling, the depth cap and the crop, averaging per image, and
+:func:`~depthnormal.metrics.depth_order` says whether near and far are the right
+way round (Spearman's ρ over the same pixels, averaged per image). Normals
 are computed from the predicted depth with the paper's depth-to-normal layer and
 compared with the ground truth at the valid pixels (pooled).
 
@@ -41,6 +43,7 @@ from torch.utils.data import DataLoader, Dataset
 from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
+from depthnormal.metrics.order import depth_order
 from depthnormal.sfm.data import size_batches
 from depthnormal.sfm.models import disparity_to_depth
 
@@ -110,7 +113,7 @@ def evaluate_predictor(
         device: where to run.
 
     Returns:
-        ``{"abs_rel": ..., ..., "a3": ..., "normal_mean": ..., ...}`` as floats; the
+        ``{"abs_rel": ..., ..., "a3": ..., "depth_order": ..., "normal_mean": ..., ...}`` as floats; the
         normal metrics only when the items have ``normals``; ``"images"`` counts
         the evaluated images.
 
@@ -125,7 +128,7 @@ def evaluate_predictor(
     """
     # One image size per batch: the Eigen split's five dates have five sizes.
     loader = DataLoader(dataset, batch_sampler=size_batches(dataset, batch_size))
-    sums = {name: 0.0 for name in DEPTH_METRICS}
+    sums = {name: 0.0 for name in (*DEPTH_METRICS, "depth_order")}
     count = 0
     errors: list[Tensor] = []
     with torch.no_grad():
@@ -150,6 +153,10 @@ def evaluate_predictor(
             )
             for name in DEPTH_METRICS:
                 sums[name] += float(per_image[name].sum())
+            order = depth_order(
+                pred, gt, valid=valid, min_depth=min_depth, max_depth=max_depth, crop=crop, per_image=True
+            )
+            sums["depth_order"] += float(order.sum())
             count += gt.shape[0]
             if "normals" in batch:
                 normals = depth_to_normal(pred.clamp_min(min_depth), batch["intrinsics"], batch["image"])
@@ -157,7 +164,7 @@ def evaluate_predictor(
                 errors.append(angular_errors(normals, batch["normals"], mask))
     if count == 0:
         raise ValueError("the evaluation set is empty")
-    result = {name: sums[name] / count for name in DEPTH_METRICS}
+    result = {name: total / count for name, total in sums.items()}
     if errors:
         normal = normal_metrics_from_errors(torch.cat(errors))
         result.update({f"normal_{name}": float(normal[name]) for name in NORMAL_METRICS})
@@ -210,6 +217,7 @@ def metrics_table(rows: dict[str, dict[str, float]]) -> str:
         "a1": "δ<1.25",
         "a2": "δ<1.25²",
         "a3": "δ<1.25³",
+        "depth_order": "depth order ρ",
         "normal_mean": "normal mean°",
         "normal_median": "normal median°",
         "normal_within_11.25": "<11.25°",
