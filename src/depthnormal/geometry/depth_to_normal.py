@@ -28,7 +28,11 @@ and :math:`f_x f_y\, n = (-f_x \tilde P,\; f_y \tilde Q,\;
 (u - c_x)\tilde P - (v - c_y)\tilde Q + \tilde S)`. The layer therefore never forms
 3-vectors per neighbor: it is a few dozen fused-friendly scalar map operations,
 and its differences :math:`\Delta` are taken before any product, so planes stay
-exact in float32. Two facts follow from the expansion:
+exact in float32. The sums are bilinear in the depths, and their backward is written
+out by hand (private module ``_pair_sums``): it keeps only the depth and the pair
+weights and recomputes the neighbor maps, where autograd would keep every product.
+
+Two facts follow from the expansion:
 
 * :math:`n \cdot r_i = \tilde S / (f_x f_y)`, and every pair is ordered so that
   :math:`\delta u_0 \delta v_1 - \delta v_0 \delta u_1 < 0`. With positive depths
@@ -79,6 +83,7 @@ from depthnormal._checks import (
     check_positive_int,
 )
 from depthnormal._dtype import exact_under_autocast, working_dtype
+from depthnormal.geometry._pair_sums import pair_sums
 from depthnormal.geometry._stencil import (
     DOWN,
     DOWN_LEFT,
@@ -118,20 +123,6 @@ _QUADRANT_PAIRS: tuple[Pair, ...] = ((DOWN, RIGHT), (RIGHT, UP), (UP, LEFT), (LE
 # bottom-left corners, and elsewhere on the border they give a second, same-side pair, so
 # a pixel next to an edge is not left with a single pair that crosses it.
 _CORNER_PAIRS: tuple[Pair, ...] = ((RIGHT, UP), (LEFT, DOWN))
-
-
-def _combine(a: Tensor, ca: int, b: Tensor, cb: int) -> Tensor | None:
-    """``ca * a + cb * b`` for small integer coefficients, skipping zero terms."""
-    terms = [t * c if c not in (1, -1) else (t if c == 1 else -t) for t, c in ((a, ca), (b, cb)) if c]
-    if not terms:
-        return None
-    return terms[0] if len(terms) == 1 else terms[0] + terms[1]
-
-
-def _accumulate(total: Tensor | None, term: Tensor | None) -> Tensor | None:
-    if term is None:
-        return total
-    return term if total is None else total + term
 
 
 def _pair_weights(
@@ -281,29 +272,7 @@ def depth_to_normal(
     channels = 1 if image is None else image.shape[1]
     weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
 
-    neighbor: dict[Offset, Tensor] = {}
-    step: dict[Offset, Tensor] = {}
-    for pair in pairs:
-        for o in pair:
-            if o not in neighbor:
-                # Zero outside the image, where the pair masks zero the weights.
-                neighbor[o] = shift(d, o, dilation)
-                step[o] = neighbor[o] - d
-
-    s = dilation
-    p_sum = q_sum = s_sum = None
-    for (o0, o1), w in zip(pairs, weights, strict=True):
-        (du0, dv0), (du1, dv1) = o0, o1
-        d0, d1 = neighbor[o0], neighbor[o1]
-        a = w * step[o0] * d1  # w * Delta_0 * D_1
-        b = w * d0 * step[o1]  # w * D_0 * Delta_1
-        p_sum = _accumulate(p_sum, _combine(a, dv1 * s, b, -dv0 * s))
-        q_sum = _accumulate(q_sum, _combine(a, du1 * s, b, -du0 * s))
-        area = (du0 * dv1 - dv0 * du1) * s * s
-        s_sum = _accumulate(s_sum, (w * d0 * d1) * area)
-    if p_sum is None or q_sum is None or s_sum is None:  # pragma: no cover - pair tables
-        raise RuntimeError("internal error: a pair table without x, y or area terms")
-
+    p_sum, q_sum, s_sum = pair_sums(d, weights, pairs, dilation)
     fx, fy, _, _ = intrinsics_parameters(k)
     u_c, v_c = _centered_coordinates(k, height, width)
     n_x = -fx * p_sum
