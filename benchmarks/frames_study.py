@@ -14,7 +14,10 @@ quick recipe trains the same number of steps from the same seed
 variants start instead from a network trained on the synthetic street scenes
 (``init_from``; the quick recipe's main job, trained first unless ``--pretrained``
 names its checkpoint), at the quick recipe's learning rate or at 1e-4, and one row
-scores that network as it is. The script prints Markdown tables of Abs Rel,
+scores that network as it is. The "+ N street sequences" variants train on the video's
+snippets and those of N synthetic street sequences together
+(:func:`~depthnormal.sfm.data.with_synthetic_prior`, ``prior_sequences``). The script
+prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
 (:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
 true depth: +1 right, 0 flat, -1 near and far swapped) on the held-out video and on
@@ -59,6 +62,7 @@ from depthnormal.sfm import (
     evaluate_predictor,
     train,
 )
+from depthnormal.sfm.data.build import with_synthetic_prior
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder, frame_changes
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.preflight import initial_weights
@@ -194,9 +198,9 @@ def measure_static(seeds: list[int], frames: int) -> None:
     print(markdown_table(header, rows))
 
 
-#: The variants: FrameFolder options, the training size, and how training starts ("pretrained":
+#: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
-#: as it is).
+#: as it is) and "prior": synthetic street sequences trained beside the video (``prior_sequences``).
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
     "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
@@ -219,6 +223,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "pretrained": True,
         "learning_rate": 1e-4,
     },
+    "strides 1, 2, 4 + 48 street sequences": {"strides": (1, 2, 4), "prior": 48},
+    "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
+    "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
+    "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
 }
 
 
@@ -273,6 +281,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         init_from = str(pretrained) if options.pop("pretrained", False) else None
         learning_rate = options.pop("learning_rate", base.learning_rate)
         trains = options.pop("train", True)
+        prior = options.pop("prior", 0)
         t0 = time.perf_counter()
         try:
             snippets = FrameFolder(train_dir.frames, size=size, **options)
@@ -289,9 +298,13 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
         )
         if trains:
-            result = train(config, progress=False, datasets=(snippets, None), overwrite=True)
-            disp_net = result.disp_net
             label = f"{len(snippets)} ({sum(len(k) for k in snippets.kept)} of {args.frames} frames)"
+            data = snippets
+            if prior:
+                data = with_synthetic_prior(snippets, prior, size, seed=args.seed)
+                label += f" + {len(data) - len(snippets)} street"
+            result = train(config, progress=False, datasets=(data, None), overwrite=True)
+            disp_net = result.disp_net
             timings.append(
                 f"{name}: {time.perf_counter() - t0:.0f} s ({result.seconds / result.steps:.3f} s/step)"
             )

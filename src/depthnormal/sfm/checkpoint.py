@@ -201,8 +201,8 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     return state
 
 
-#: The fields added to TrainConfig since format 2 -- the frames data, the speed options, the schedule
-#: and the initial weights --
+#: The fields added to TrainConfig since format 2 -- the frames data, the speed options, the schedule,
+#: the initial weights and the synthetic prior --
 #: and their defaults (what runs written before them used).
 _ADDED_FIELDS = {
     "intrinsics": None,
@@ -216,6 +216,7 @@ _ADDED_FIELDS = {
     "lr_decay_fraction": 0.0,
     "lr_decay_factor": 0.1,
     "init_from": None,
+    "prior_sequences": 0,
 }
 
 

@@ -83,6 +83,11 @@ class TrainConfig:
             pixels wide) exceeds this; 0.003 is measured to drop frames at rest only
             (:data:`~depthnormal.sfm.data.frames.STATIC_THRESHOLD`). None: keep every
             frame. Frames only.
+        prior_sequences: also train on the snippets of this many synthetic street
+            sequences (10 frames each, rendered at the run's size, seeds from
+            ``seed``), shuffled in with the video's: a prior from other scenes. Slow
+            hand-held video otherwise admits a depth with near and far swapped, which
+            its frames cannot tell from the true one. 0: the video alone. Frames only.
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
@@ -143,8 +148,8 @@ class TrainConfig:
     :data:`~depthnormal.sfm.config_checks.DATA_FIELDS` names the data each data-specific field applies to
     (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
     to the synthetic scenes, ``frame_stride`` to them and to frames, ``data_dir`` to
-    KITTI and frames, ``intrinsics``, ``calibration``, ``frame_strides`` and
-    ``static_threshold`` to frames): a configuration that sets one for other data is
+    KITTI and frames, ``intrinsics``, ``calibration``, ``frame_strides``,
+    ``static_threshold`` and ``prior_sequences`` to frames): a configuration that sets one for other data is
     an error rather than an option silently ignored.
 
     Raises:
@@ -175,6 +180,7 @@ class TrainConfig:
     frame_stride: int = 1
     frame_strides: tuple[int, ...] | None = None
     static_threshold: float | None = None
+    prior_sequences: int = 0
     height: int = 64
     width: int = 208
     net_width: float = 0.25

@@ -105,6 +105,7 @@ DATA_FIELDS: dict[str, tuple[str, ...]] = {
     "calibration": ("frames",),
     "frame_strides": ("frames",),
     "static_threshold": ("frames",),
+    "prior_sequences": ("frames",),
 }
 
 #: The fields that only the synthetic scenes use.
@@ -119,6 +120,7 @@ def _data_list(sources: tuple[str, ...]) -> str:
 # Counts and intervals that may be 0 but not negative.
 _NON_NEGATIVE = (
     "val_sequences",
+    "prior_sequences",
     "warmup_steps",
     "seed",
     "val_every",

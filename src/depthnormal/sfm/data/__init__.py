@@ -7,7 +7,8 @@
 * :class:`FrameFolder` / :class:`FrameFolderEvaluation` -- your own video as a folder
   of frames: training snippets, and evaluation against your depth maps;
 * :func:`build_datasets` -- the training and validation sets of a
-  :class:`~depthnormal.sfm.TrainConfig`;
+  :class:`~depthnormal.sfm.TrainConfig`; :func:`with_synthetic_prior` -- a video's
+  snippets with synthetic street snippets mixed in;
 * :func:`size_batches` -- batches of one image size for evaluating sets of mixed sizes;
 * :class:`DataFileError` -- what a malformed data file raises: a :class:`ValueError`
   whose one-line message names the file (and line) and what is wrong.
@@ -18,7 +19,7 @@ The synthetic scenes live in :mod:`depthnormal.synthetic`; the KITTI file format
 
 from depthnormal.formats import DataFileError
 from depthnormal.sfm.data._io import size_batches
-from depthnormal.sfm.data.build import build_datasets
+from depthnormal.sfm.data.build import build_datasets, with_synthetic_prior
 from depthnormal.sfm.data.eigen import EIGEN_TEST_SCENES, KittiEigenTest
 from depthnormal.sfm.data.frames import FrameFolder
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
@@ -38,4 +39,5 @@ __all__ = [
     "prepare_kitti",
     "projection_for_size",
     "size_batches",
+    "with_synthetic_prior",
 ]
