@@ -29,6 +29,7 @@ Usage::
 
     python -m benchmarks.frames_study --out runs/frames_study        # the study
     python -m benchmarks.frames_study --variants "strides 4, 8, 16;strides 8, 16, 32"   # some rows
+    python -m benchmarks.frames_study --train-seed 1 --variants "strides 4, 8, 16"  # another training seed
     python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
@@ -253,6 +254,7 @@ def street_network(args: argparse.Namespace, out: Path) -> Path:
 
 def run_study(args: argparse.Namespace, out: Path) -> None:
     started = time.perf_counter()
+    train_seed = args.seed if args.train_seed is None else args.train_seed
     train_video = hand_held_video(args.seed, args.frames, args.speed, args.static)
     test_video = hand_held_video(args.seed + 1000, args.test_frames, args.speed, 0)
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
@@ -265,7 +267,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     own_set = [own_data[i] for i in range(len(own_data))]
     steps1 = round(args.steps * 0.75)
     base = dataclasses.replace(
-        QUICK, stage1_steps=steps1, stage2_steps=args.steps - steps1, seed=args.seed, val_every=0,
+        QUICK, stage1_steps=steps1, stage2_steps=args.steps - steps1, seed=train_seed, val_every=0,
         preview_every=0, checkpoint_every=0, log_every=max(1, args.steps),
     )  # fmt: skip
     tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
@@ -301,7 +303,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             label = f"{len(snippets)} ({sum(len(k) for k in snippets.kept)} of {args.frames} frames)"
             data = snippets
             if prior:
-                data = with_synthetic_prior(snippets, prior, size, seed=args.seed)
+                data = with_synthetic_prior(snippets, prior, size, seed=train_seed)
                 label += f" + {len(data) - len(snippets)} street"
             result = train(config, progress=False, datasets=(data, None), overwrite=True)
             disp_net = result.disp_net
@@ -323,7 +325,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
         f"{flow:.2f} px/frame at 128 wide); {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
-        f"{args.steps - steps1} steps, seed {args.seed}; median scaling, cap 80 m"
+        f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
     )
     if pretrained is not None:
         print(f"the street network: {pretrained}")
@@ -346,7 +348,14 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--speed", type=float, default=0.25, help="camera pace, times the room family's")
     parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the videos and, by default, of training")
+    parser.add_argument(
+        "--train-seed",
+        type=int,
+        default=None,
+        help="seed of the networks, the batch order and the street prior (default: --seed): "
+        "other training runs on the same videos",
+    )
     parser.add_argument(
         "--out", type=Path, default=None, help="where the videos and runs go (default: a temporary folder)"
     )
