@@ -35,7 +35,9 @@ exactly where the input is; holes are 0 in the output depth.
 
 Gradients reach :math:`D_o` both directly and, when ``normals`` was computed from
 it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
-``detach_normals=True`` cuts the second path.
+``detach_normals=True`` cuts the second path. The backward of the weighted average is
+written out by hand (private module ``_candidates``): it keeps the inputs and the
+weights and recomputes the ratios, where autograd would keep every candidate.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from depthnormal._checks import (
     check_positive_int,
 )
 from depthnormal._dtype import exact_under_autocast, working_dtype
+from depthnormal.geometry._candidates import candidate_average, candidate_ratios
 from depthnormal.geometry._stencil import (
     OFFSETS_4,
     OFFSETS_8,
@@ -260,21 +263,19 @@ def normal_to_depth(
     facing = slope_x * u_c + slope_y * v_c + n_z  # N(i) . r(i)
     offsets = NEIGHBOR_OFFSETS[neighbors]
     lo, hi = 1.0 / float(max_ratio), float(max_ratio)
-    candidates: list[Tensor] = []
     candidate_valid: list[Tensor] = []
-    for du, dv in offsets:
+    with torch.no_grad():  # the ratios and which candidates count; the backward has its own
         # Everything is computed at the source pixel i and shifted once to the target
-        # j = i - (du, dv): one shift per candidate keeps the backward cheap. Shifts
-        # read zeros outside the image, where the ratio 0 < lo marks them invalid.
-        denominator = facing - (du * dilation) * slope_x - (dv * dilation) * slope_y  # N(i).r(j)
-        usable = denominator.abs() > eps
-        ratio = facing / torch.where(usable, denominator, torch.ones_like(denominator))
-        ok = usable & (ratio >= lo) & (ratio <= hi)
-        if valid is not None:
-            ok = ok & valid
-        candidates.append(shift(d * ratio, (du, dv), dilation))
-        received = shift(ok.to(dtype), (du, dv), dilation) > 0
-        candidate_valid.append(received if valid is None else received & valid)
+        # j = i - (du, dv). Shifts read zeros outside the image, where the ratio 0 < lo
+        # marks them invalid.
+        # N(i).r(i) / N(i).r(j), and whether the ray meets the plane well away from parallel.
+        ratios, usable = candidate_ratios(slope_x, slope_y, facing, offsets, dilation, eps)
+        for (du, dv), ratio, meets in zip(offsets, ratios, usable, strict=True):
+            ok = meets & (ratio >= lo) & (ratio <= hi)
+            if valid is not None:
+                ok = ok & valid
+            received = shift(ok.to(dtype), (du, dv), dilation) > 0
+            candidate_valid.append(received if valid is None else received & valid)
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
@@ -284,15 +285,13 @@ def normal_to_depth(
         )
     else:
         weights = [m.to(dtype) for m in candidate_valid]
-    numerator = weights[0] * candidates[0]
-    total = weights[0]
-    for w, cand in zip(weights[1:], candidates[1:], strict=True):
-        numerator = numerator + w * cand
-        total = total + w
-    has_candidate = total > 0
-    safe_total = torch.where(has_candidate, total, torch.ones_like(total))
-    refined = torch.where(has_candidate, numerator / safe_total, d)
-    normalized = (torch.cat(weights, dim=1) / safe_total).to(depth.dtype) if return_weights else None
+    # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
+    # backward that keeps the weights only (see _candidates).
+    refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios)
+    normalized = None
+    if return_weights:
+        total = torch.stack(weights).sum(dim=0)
+        normalized = (torch.cat(weights, dim=1) / torch.where(total > 0, total, 1.0)).to(depth.dtype)
     if valid is None:
         plain = refined.to(depth.dtype)
         return plain if normalized is None else (plain, normalized)
