@@ -65,3 +65,22 @@ def test_second_order_gradients():
         return (candidate_average(*x, weights, offsets, 1, ratios) ** 2).sum()
 
     assert torch.autograd.gradgradcheck(squared, tuple(leaves))
+
+
+def test_gradients_reach_the_intrinsics_through_the_layer():
+    from depthnormal import depth_to_normal, normal_to_depth
+
+    g = torch.Generator().manual_seed(8)
+    depth = torch.rand(1, 1, 6, 7, generator=g, dtype=torch.float64) + 1
+    image = torch.rand(1, 3, 6, 7, generator=g, dtype=torch.float64)
+    K = torch.tensor([[9.0, 0.0, 3.2], [0.0, 8.0, 2.6], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    normals = depth_to_normal(depth, K, image)
+    focal_and_center = torch.tensor([9.0, 8.0, 3.2, 2.6], dtype=torch.float64, requires_grad=True)
+
+    def refined(p):
+        k = torch.zeros(3, 3, dtype=p.dtype)
+        k = k.index_put((torch.tensor([0, 1, 0, 1]), torch.tensor([0, 1, 2, 2])), p)
+        k = k + torch.diag(torch.tensor([0.0, 0.0, 1.0], dtype=p.dtype))
+        return normal_to_depth(depth, normals, k, image)
+
+    assert torch.autograd.gradcheck(refined, (focal_and_center,))
