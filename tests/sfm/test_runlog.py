@@ -21,6 +21,15 @@ def test_a_resumed_log_appends_below_one_header(tmp_path):
     assert (tmp_path / "val.csv").read_text().splitlines() == ["step,abs_rel,a1", "1,0.5,0.25", "2,0.4,0.3"]
 
 
+def test_resuming_a_log_of_other_metrics_keeps_its_columns(tmp_path):
+    (tmp_path / "val.csv").write_text("step,abs_rel,a1,normal_mean\n1,0.5,0.25,40\n")
+    again = RunLogger(tmp_path, enabled=True, resume=True)
+    again.log_validation(2, {"abs_rel": 0.4, "a1": 0.3, "depth_order": 0.9})
+    again.close()
+    rows = (tmp_path / "val.csv").read_text().splitlines()
+    assert rows == ["step,abs_rel,a1,normal_mean", "1,0.5,0.25,40", "2,0.4,0.3,"]
+
+
 def test_other_ranks_write_nothing(tmp_path):
     logger = RunLogger(tmp_path, enabled=False, resume=False)
     logger.log_step(1, 1, 1.0, [0.0] * len(TERMS), 0.0)

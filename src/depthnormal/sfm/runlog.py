@@ -87,11 +87,18 @@ class RunLogger:
         if not self.enabled or not metrics:
             return
         new = not self._val_path.exists() or self._val_mode == "w"
+        columns = ["step", *metrics]
+        if not new:
+            with open(self._val_path, newline="") as f:
+                columns = next(csv.reader(f), columns)
+        # Appending to a log of another version: its header decides the columns (a metric
+        # it lacks is left out, one it has and we lack is blank), so every row keeps its width.
+        values = {"step": str(step), **{name: f"{v:.6g}" for name, v in metrics.items()}}
         with open(self._val_path, "w" if new else "a", newline="") as f:
             writer = csv.writer(f)
             if new:
-                writer.writerow(["step", *metrics])
-            writer.writerow([step, *(f"{v:.6g}" for v in metrics.values())])
+                writer.writerow(columns)
+            writer.writerow([values.get(name, "") for name in columns])
         self._val_mode = "a"
         if self._tb is not None:
             for name, value in metrics.items():
