@@ -55,16 +55,24 @@ def candidate_ratios(
     return ratios, usable
 
 
+def weight_total(weights: list[Tensor] | tuple[Tensor, ...]) -> tuple[Tensor, Tensor]:
+    """Whether a pixel has a candidate, and its total weight (1 where it has none)."""
+    total = weights[0]
+    for w in weights[1:]:
+        total = total + w
+    has_candidate = total > 0
+    return has_candidate, torch.where(has_candidate, total, 1.0)
+
+
 def _average(
     d: Tensor, ratios: list[Tensor], weights: tuple[Tensor, ...], offsets: tuple[Offset, ...], s: int
 ) -> Tensor:
     terms = [w * shift(d * ratio, o, s) for o, w, ratio in zip(offsets, weights, ratios, strict=True)]
-    numerator, total = terms[0], weights[0]
-    for term, w in zip(terms[1:], weights[1:], strict=True):
+    numerator = terms[0]
+    for term in terms[1:]:
         numerator = numerator + term
-        total = total + w
-    has_candidate = total > 0
-    return torch.where(has_candidate, numerator / torch.where(has_candidate, total, 1.0), d)
+    has_candidate, total = weight_total(weights)
+    return torch.where(has_candidate, numerator / total, d)
 
 
 class _CandidateAverage(torch.autograd.Function):
@@ -88,11 +96,8 @@ class _CandidateAverage(torch.autograd.Function):
     def backward(ctx: Any, grad: Tensor) -> tuple[Tensor | None, ...]:
         d, slope_x, slope_y, facing, *weights = ctx.saved_tensors
         s = ctx.dilation
-        total = weights[0]
-        for w in weights[1:]:
-            total = total + w
-        has_candidate = total > 0
-        per_weight = torch.where(has_candidate, grad / torch.where(has_candidate, total, 1.0), 0.0)
+        has_candidate, total = weight_total(weights)
+        per_weight = torch.where(has_candidate, grad / total, 0.0)
         grad_d = torch.where(has_candidate, 0.0, grad)
         grad_facing = grad_slope_x = grad_slope_y = None
         for (du, dv), w in zip(ctx.offsets, weights, strict=True):

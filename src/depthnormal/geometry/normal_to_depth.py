@@ -58,7 +58,7 @@ from depthnormal._checks import (
     check_positive_int,
 )
 from depthnormal._dtype import exact_under_autocast, working_dtype
-from depthnormal.geometry._candidates import candidate_average, candidate_ratios
+from depthnormal.geometry._candidates import candidate_average, candidate_ratios, weight_total
 from depthnormal.geometry._stencil import (
     OFFSETS_4,
     OFFSETS_8,
@@ -290,8 +290,7 @@ def normal_to_depth(
     refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios)
     normalized = None
     if return_weights:
-        total = torch.stack(weights).sum(dim=0)
-        normalized = (torch.cat(weights, dim=1) / torch.where(total > 0, total, 1.0)).to(depth.dtype)
+        normalized = (torch.cat(weights, dim=1) / weight_total(weights)[1]).to(depth.dtype)
     if valid is None:
         plain = refined.to(depth.dtype)
         return plain if normalized is None else (plain, normalized)
