@@ -58,9 +58,29 @@ def gradient_matching_loss(
     h, w = prediction.shape[-2:]
     if h < 2 or w < 2:
         raise ValueError(f"prediction must be at least 2x2 pixels, got {h}x{w}")
+    total = None
+    for dim, (diff, m, v) in zip((-1, -2), _direction_differences(prediction, target, weight, valid)):
+        term = masked_reduce(diff, m, v, reduction)
+        if reduction == "none":
+            pad = (0, 1, 0, 0) if dim == -1 else (0, 0, 0, 1)
+            term = nn.functional.pad(term, pad)
+        total = term if total is None else total + term
+    assert total is not None
+    return total.to(prediction.dtype)
+
+
+def _direction_differences(
+    prediction: Tensor, target: Tensor, weight: Tensor | None, valid: Tensor | None
+) -> list[tuple[Tensor, Tensor | None, Tensor | None]]:
+    """Along x, then y: the channel-mean ``|grad(prediction - target)|``, its weight and validity.
+
+    Each map is ``(B, 1, H, W - 1)`` or ``(B, 1, H - 1, W)``, indexed by the pixel where
+    its difference starts; the weight is taken there and a difference is valid where
+    both of its pixels are. Inputs are checked by the caller.
+    """
     dtype = working_dtype(prediction.dtype, target.dtype)
     residual = prediction.to(dtype) - target.to(dtype)
-    total = None
+    out = []
     for dim in (-1, -2):
         n = residual.shape[dim]
         diff = (
@@ -71,13 +91,8 @@ def gradient_matching_loss(
         if valid is not None:
             vb = valid.bool()
             v = vb.narrow(dim, 0, n - 1) & vb.narrow(dim, 1, n - 1)
-        term = masked_reduce(diff, m, v, reduction)
-        if reduction == "none":
-            pad = (0, 1, 0, 0) if dim == -1 else (0, 0, 0, 1)
-            term = nn.functional.pad(term, pad)
-        total = term if total is None else total + term
-    assert total is not None
-    return total.to(prediction.dtype)
+        out.append((diff, m, v))
+    return out
 
 
 class GradientMatchingLoss(nn.Module):

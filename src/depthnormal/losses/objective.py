@@ -51,7 +51,7 @@ from depthnormal.geometry.normal_to_depth import normal_to_depth
 from depthnormal.geometry.warp import inverse_warp
 from depthnormal.losses._reduce import masked_reduce
 from depthnormal.losses.explainability import explainability_loss
-from depthnormal.losses.gradient import gradient_matching_loss
+from depthnormal.losses.gradient import _direction_differences
 from depthnormal.losses.photometric import _photometric_error
 from depthnormal.losses.smoothness import DEFAULT_SMOOTHNESS_ALPHA, smoothness_loss
 
@@ -313,14 +313,12 @@ class DepthNormalLoss(nn.Module):
             photometric = _sum_of_source_means(errors, valid, n_src).to(warped.dtype)
             terms["photometric"] = terms["photometric"] + photometric
             if cfg.depth_normal and cfg.lambda_g > 0:
-                for s in range(n_src):
-                    view = slice(s, None, n_src)  # the rows of source s
-                    terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient_matching_loss(
-                        warped[view],
-                        image,
-                        weight=None if weights is None else weights[view],
-                        valid=None if valid is None else valid[view],
-                    )
+                # Batched like the photometric term: per source view, the mean over its
+                # valid differences along x plus that along y (gradient_matching_loss).
+                gradient = zero
+                for diff, m, v in _direction_differences(warped, images, weights, valid):
+                    gradient = gradient + _sum_of_source_means(masked_reduce(diff, m, v, "none"), v, n_src)
+                terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient.to(warped.dtype)
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
             if cfg.normalize_smoothness:
