@@ -8,15 +8,29 @@ Usage::
 Prints median forward and forward+backward times (ms) of ``inverse_warp`` and of
 ``DepthNormalLoss`` with the d-n layers on (Eq. 9, the paper's full model) and off
 (Eq. 7, the Zhou et al. baseline), eager and under ``torch.compile``, all in one
-process, and the ratio full / baseline. The eager full model runs once more with the
-value checks off (``depthnormal.disable_checks()``: no host reads; under
-``torch.compile`` they are always skipped). Gradients flow to the depths, the pose
-vectors and the explainability logits, as in training.
+process, the ratio full / baseline and the time the d-n terms add. Two more rows
+switch off one Eq. 9 term each (gradient matching, normal smoothness) and a third
+both, so that the layers' own share is their difference to the baseline. The eager
+full model runs once more with the value checks off
+(``depthnormal.disable_checks()``: no host reads; under ``torch.compile`` they are
+always skipped). Gradients flow to the depths, the pose vectors and the
+explainability logits, as in training.
+
+Every case is warmed up (compiled) first; then ``--repeats`` rounds each time every
+case a few times in turn, so that the machine's drift hits all cases alike. The
+table gives the median over rounds of each round's median, and the added time is the
+median over rounds of the paired difference to the baseline of the same round.
+Compiled cases are timed with gradients only (a forward under ``torch.no_grad``
+would compile a second graph; training runs forward+backward).
 """
 
 from __future__ import annotations
 
+import math
+import statistics
 import sys
+import time
+from collections.abc import Callable
 
 import torch
 
@@ -74,15 +88,23 @@ def main(argv: list[str] | None = None) -> None:
 
         return run
 
+    baseline = "objective, Eq. 7 baseline (no d-n)"
+    full = "objective, Eq. 9 full model"
     checks_off = "objective, Eq. 9 full model, checks off"
     cases = {
         "inverse_warp (1 source, full scale)": (warp, [depths[0], vec]),
-        "objective, Eq. 7 baseline (no d-n)": (objective(ObjectiveConfig(depth_normal=False)), leaves),
-        "objective, Eq. 9 full model": (objective(ObjectiveConfig()), leaves),
+        baseline: (objective(ObjectiveConfig(depth_normal=False)), leaves),
+        full: (objective(ObjectiveConfig()), leaves),
+        "Eq. 9 without gradient matching": (objective(ObjectiveConfig(gradient_weight=0.0)), leaves),
+        "Eq. 9 without normal smoothness": (objective(ObjectiveConfig(normal_smoothness=False)), leaves),
+        "Eq. 9, the layers only (neither)": (
+            objective(ObjectiveConfig(gradient_weight=0.0, normal_smoothness=False)),
+            leaves,
+        ),
         checks_off: (without_checks(objective(ObjectiveConfig())), leaves),
     }
     modes = ["eager"] if args.no_compile else ["eager", "compiled"]
-    rows, times = [], {}
+    runners: dict[tuple[str, str], tuple[Callable[[], None] | None, Callable[[], None]]] = {}
     for mode in modes:
         for name, (fn, inputs) in cases.items():
             if mode == "compiled" and name == checks_off:
@@ -100,20 +122,33 @@ def main(argv: list[str] | None = None) -> None:
                 out = f(*xs)
                 out.backward(torch.ones_like(out))
 
-            times[(mode, name)] = (
-                median_ms(forward, args.repeats),
-                median_ms(forward_backward, args.repeats),
-            )
-            print(f"  {mode:8s} {name:40s} {times[(mode, name)]}", file=sys.stderr, flush=True)
-    for (mode, name), (fwd, fb) in times.items():
-        base = times[(mode, "objective, Eq. 7 baseline (no d-n)")][1]
-        ratio = f"{fb / base:.2f}" if name.startswith("objective") else ""
-        rows.append([mode, name, f"{fwd:.1f}", f"{fb:.1f}", ratio])
+            started = time.perf_counter()
+            forward_backward()
+            forward_backward()
+            warm_up = time.perf_counter() - started
+            print(f"  warm-up {mode:8s} {name}: {warm_up:.1f} s", file=sys.stderr, flush=True)
+            runners[(mode, name)] = (forward if mode == "eager" else None, forward_backward)
+    rounds: dict[tuple[str, str], list[tuple[float, float]]] = {key: [] for key in runners}
+    for r in range(args.repeats):
+        for key, (fwd, fb) in runners.items():
+            rounds[key].append((median_ms(fwd, 3, warmup=1) if fwd else math.nan, median_ms(fb, 3, warmup=1)))
+        print(f"  round {r + 1} of {args.repeats} done", file=sys.stderr, flush=True)
+    rows = []
+    for (mode, name), values in rounds.items():
+        fwd = statistics.median(v[0] for v in values)
+        fb = statistics.median(v[1] for v in values)
+        ratio = added = ""
+        if name.startswith(("objective", "Eq.")):
+            base = rounds[(mode, baseline)]
+            ratio = f"{fb / statistics.median(v[1] for v in base):.2f}"
+            added = f"{statistics.median(v[1] - b[1] for v, b in zip(values, base, strict=True)):.1f}"
+        rows.append([mode, name, "" if math.isnan(fwd) else f"{fwd:.1f}", f"{fb:.1f}", ratio, added])
     print(
         f"B={args.batch}, {args.height}x{args.width}, {args.sources} sources, {args.scales} scales, "
-        f"float32, CPU ({machine()})\n"
+        f"float32, {args.repeats} interleaved rounds, CPU ({machine()})\n"
     )
-    print(markdown_table(["mode", "case", "fwd ms", "fwd+bwd ms", "fwd+bwd / baseline"], rows))
+    header = ["mode", "case", "fwd ms", "fwd+bwd ms", "fwd+bwd / baseline", "fwd+bwd ms added"]
+    print(markdown_table(header, rows))
 
 
 if __name__ == "__main__":
