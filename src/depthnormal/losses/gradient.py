@@ -59,7 +59,8 @@ def gradient_matching_loss(
     if h < 2 or w < 2:
         raise ValueError(f"prediction must be at least 2x2 pixels, got {h}x{w}")
     total = None
-    for dim, (diff, m, v) in zip((-1, -2), _direction_differences(prediction, target, weight, valid)):
+    directions = _direction_differences(prediction, target, weight, valid)
+    for dim, (diff, m, v) in zip((-1, -2), directions, strict=True):
         term = masked_reduce(diff, m, v, reduction)
         if reduction == "none":
             pad = (0, 1, 0, 0) if dim == -1 else (0, 0, 0, 1)
