@@ -225,6 +225,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "learning_rate": 1e-4,
     },
     "strides 1, 2, 4 + 48 street sequences": {"strides": (1, 2, 4), "prior": 48},
+    "strides 4, 8, 16 + 12 street sequences": {"strides": (4, 8, 16), "prior": 12},
     "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
     "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
     "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
