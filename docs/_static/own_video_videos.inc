@@ -1,4 +1,4 @@
-.. list-table:: five slow hand-held room videos, strides 4, 8, 16, 900 + 300 steps, training seed 0
+.. list-table:: five slow hand-held room videos, strides 4, 8, 16, 900 + 300 steps, training seed 0: the video alone and with street sequences
    :header-rows: 1
 
    * - video seed
@@ -26,6 +26,14 @@
      - 52.67
      - +0.20
    * -  
+     - + 12 street sequences
+     - 0.2158
+     - 25.09
+     - +0.24
+     - **0.1948**
+     - 57.76
+     - +0.73
+   * -  
      - + 24 street sequences
      - 0.2222
      - 36.06
@@ -49,6 +57,14 @@
      - 0.3014
      - 71.64
      - -0.25
+   * -  
+     - + 12 street sequences
+     - **0.2150**
+     - 54.66
+     - +0.69
+     - **0.2278**
+     - 59.80
+     - +0.76
    * -  
      - + 24 street sequences
      - 0.2763
@@ -74,6 +90,14 @@
      - 14.42
      - -0.23
    * -  
+     - + 12 street sequences
+     - **0.2182**
+     - 44.46
+     - +0.78
+     - **0.1976**
+     - 59.55
+     - +0.60
+   * -  
      - + 24 street sequences
      - **0.1924**
      - 39.87
@@ -98,6 +122,14 @@
      - 60.44
      - +0.10
    * -  
+     - + 12 street sequences
+     - 0.2967
+     - 42.56
+     - +0.01
+     - 0.3015
+     - 64.24
+     - +0.66
+   * -  
      - + 24 street sequences
      - 0.3207
      - 52.41
@@ -121,6 +153,14 @@
      - 0.3750
      - 80.38
      - -0.20
+   * -  
+     - + 12 street sequences
+     - **0.2748**
+     - 58.17
+     - +0.62
+     - **0.3409**
+     - 55.84
+     - +0.56
    * -  
      - + 24 street sequences
      - 0.3082
