@@ -180,12 +180,14 @@ def _resize(x: Tensor, size: tuple[int, int]) -> Tensor:
     return x if tuple(x.shape[-2:]) == size else F.interpolate(x, size=size, mode="area")
 
 
-def _sum_of_source_means(errors: Tensor, valid: Tensor | None, n_src: int) -> Tensor:
-    """Sum over source views of each view's mean error over its valid pixels.
+def _sum_of_source_means(values: Tensor, weight: Tensor | None, valid: Tensor | None, n_src: int) -> Tensor:
+    """Sum over source views of each view's mean weighted value over its valid pixels.
 
-    ``errors`` ``(B * S, 1, h, w)`` holds row ``b * S + s`` for view ``s`` and is zero where
-    invalid; a view without valid pixels contributes 0 (as ``photometric_loss``'s mean).
+    ``values`` ``(B * S, 1, h, w)`` holds row ``b * S + s`` for view ``s``; ``weight`` and
+    ``valid`` are as in :func:`~depthnormal.losses._reduce.masked_reduce`. A view without
+    valid pixels contributes 0 (as ``photometric_loss``'s mean).
     """
+    errors = masked_reduce(values, weight, valid, "none")
     per_view = errors.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4))
     if valid is None:
         counts = per_view.new_tensor(float(errors.numel() // n_src))
@@ -309,15 +311,14 @@ class DepthNormalLoss(nn.Module):
             images = image.repeat_interleave(n_src, dim=0)
             # In the working dtype (float32 for half inputs), as photometric_loss reduces.
             error_map = _photometric_error(warped, images, cfg.ssim_weight)
-            errors = masked_reduce(error_map, weights, valid, "none")
-            photometric = _sum_of_source_means(errors, valid, n_src).to(warped.dtype)
+            photometric = _sum_of_source_means(error_map, weights, valid, n_src).to(warped.dtype)
             terms["photometric"] = terms["photometric"] + photometric
             if cfg.depth_normal and cfg.lambda_g > 0:
                 # Batched like the photometric term: per source view, the mean over its
                 # valid differences along x plus that along y (gradient_matching_loss).
                 gradient = zero
                 for diff, m, v in _direction_differences(warped, images, weights, valid):
-                    gradient = gradient + _sum_of_source_means(masked_reduce(diff, m, v, "none"), v, n_src)
+                    gradient = gradient + _sum_of_source_means(diff, m, v, n_src)
                 terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient.to(warped.dtype)
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
