@@ -59,6 +59,10 @@ def cases(depth, image, K, normals) -> dict[str, tuple[Callable, tuple]]:
             lambda d: normal_to_depth(d, depth_to_normal(d, K, image), K, image),
             (depth,),
         ),
+        "d2n -> n2d (no image)": (
+            lambda d: normal_to_depth(d, depth_to_normal(d, K), K),
+            (depth,),
+        ),
         "plane_fit_normal (3x3)": (lambda d: plane_fit_normal(d, K, image), (depth,)),
         "memory copy of the forward's bytes": (lambda s: s.clone(), (source,)),
     }

@@ -134,7 +134,10 @@ def _pair_weights(
 ) -> list[Tensor]:
     """Per-pair weights ``(B or 1, 1, H, W)``: border masks times edge weights."""
     if differences is None:
-        return [m.to(dtype) for m in masks]
+        # Uniform weights as for a constant image, not a cast of the masks: the same
+        # values, faster compiled (see normal_to_depth).
+        zero = torch.zeros(masks[0].shape, dtype=dtype, device=masks[0].device)
+        return shifted_exp_weights([zero] * len(pairs), masks, 0.0)
     dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
     return shifted_exp_weights(dissimilarity, masks, alpha)
 

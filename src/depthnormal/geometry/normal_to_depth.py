@@ -284,7 +284,10 @@ def normal_to_depth(
             [differences[o] for o in offsets], candidate_valid, alpha / image.shape[1]
         )
     else:
-        weights = [m.to(dtype) for m in candidate_valid]
+        # Uniform weights as the edge weights of a constant image (exactly 1 where
+        # valid): the same values as casting the masks, but compiled it is several
+        # times faster (docs: benchmarks, "the layers without an image").
+        weights = shifted_exp_weights([torch.zeros_like(d)] * len(offsets), candidate_valid, 0.0)
     # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
     # backward that keeps the weights only (see _candidates).
     refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios)
