@@ -239,3 +239,19 @@ def test_module_matches_function():
         depth_to_normal(depth, K, image, alpha=5.0, neighbors=4, dilation=2),
     )
     assert "neighbors=4" in repr(layer)
+
+
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_a_guide_without_edges_gives_the_normals_without_an_image(neighbors):
+    # Uniform weights: a constant image's edge weights are all 1, at any alpha.
+    g = torch.Generator().manual_seed(4)
+    K = torch.tensor([[9.0, 0.0, 4.5], [0.0, 8.0, 3.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    depth = (1.0 + torch.rand(2, 1, 7, 9, generator=g, dtype=torch.float64)).requires_grad_(True)
+    flat = torch.full((2, 3, 7, 9), 0.7, dtype=torch.float64)
+    plain = depth_to_normal(depth, K, neighbors=neighbors)
+    guided = depth_to_normal(depth, K, flat, alpha=80.0, neighbors=neighbors)
+    assert plain.dtype == torch.float64
+    assert torch.equal(plain, guided)
+    (grad_plain,) = torch.autograd.grad(plain.sum(), depth)
+    (grad_guided,) = torch.autograd.grad(guided.sum(), depth)
+    assert torch.equal(grad_plain, grad_guided)

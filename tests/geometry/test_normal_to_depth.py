@@ -181,3 +181,25 @@ def test_module_matches_function():
     expected = normal_to_depth(depth, normals, K, image, alpha=5.0, neighbors=4, dilation=2, max_ratio=1.5)
     assert torch.equal(layer(depth, normals, K, image), expected)
     assert "max_ratio=1.5" in repr(layer)
+
+
+@pytest.mark.parametrize("neighbors", [4, 8])
+def test_without_an_image_the_weights_are_exactly_uniform(neighbors):
+    # Each pixel's valid candidates share 1 / count exactly, in float64 too, and a guide
+    # image without edges (constant) gives the same result at any alpha.
+    g = torch.Generator().manual_seed(3)
+    K = intrinsics(9.0, 8.0, 4.5, 3.5)
+    depth = 1.0 + torch.rand(2, 1, 7, 9, generator=g, dtype=torch.float64)
+    normals = depth_to_normal(depth, K)
+    out, w = normal_to_depth(depth, normals, K, neighbors=neighbors, return_weights=True)
+    assert w.dtype == torch.float64
+    count = (w > 0).sum(1, keepdim=True)
+    assert bool((count > 0).all())
+    uniform = torch.where(w > 0, 1.0 / count.to(torch.float64), 0.0)
+    assert torch.allclose(w, uniform, rtol=1e-15, atol=0)
+    flat = torch.full((2, 3, 7, 9), 0.4, dtype=torch.float64)
+    out_flat, w_flat = normal_to_depth(
+        depth, normals, K, flat, alpha=50.0, neighbors=neighbors, return_weights=True
+    )
+    assert torch.equal(out, out_flat)
+    assert torch.equal(w, w_flat)
