@@ -125,3 +125,15 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
             torch.where(m, edge_weight(g - lowest, alpha, max_exponent=_MAX_EXPONENT), 0.0)
             for g, m in zip(dissimilarity, valid, strict=True)
         ]
+
+
+def uniform_weights(valid: list[Tensor], dtype: torch.dtype) -> list[Tensor]:
+    """1 for valid candidates, 0 for the others, in ``dtype``: the weights without an image.
+
+    Computed as the edge weights of a constant image (:func:`shifted_exp_weights` of
+    zero dissimilarities at ``alpha = 0``) rather than by casting the masks: the same
+    values, but under ``torch.compile`` the cast made the layers several times slower
+    (docs: benchmarks, "the layers without an image").
+    """
+    zero = torch.zeros(valid[0].shape, dtype=dtype, device=valid[0].device)
+    return shifted_exp_weights([zero] * len(valid), valid, 0.0)

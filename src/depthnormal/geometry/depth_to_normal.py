@@ -99,6 +99,7 @@ from depthnormal.geometry._stencil import (
     inside,
     shift,
     shifted_exp_weights,
+    uniform_weights,
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 from depthnormal.geometry.masked import MaskedNormals
@@ -134,10 +135,7 @@ def _pair_weights(
 ) -> list[Tensor]:
     """Per-pair weights ``(B or 1, 1, H, W)``: border masks times edge weights."""
     if differences is None:
-        # Uniform weights as for a constant image, not a cast of the masks: the same
-        # values, faster compiled (see normal_to_depth).
-        zero = torch.zeros(masks[0].shape, dtype=dtype, device=masks[0].device)
-        return shifted_exp_weights([zero] * len(pairs), masks, 0.0)
+        return uniform_weights(masks, dtype)
     dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
     return shifted_exp_weights(dissimilarity, masks, alpha)
 

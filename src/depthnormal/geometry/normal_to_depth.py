@@ -66,6 +66,7 @@ from depthnormal.geometry._stencil import (
     image_differences,
     shift,
     shifted_exp_weights,
+    uniform_weights,
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
@@ -284,10 +285,7 @@ def normal_to_depth(
             [differences[o] for o in offsets], candidate_valid, alpha / image.shape[1]
         )
     else:
-        # Uniform weights as the edge weights of a constant image (exactly 1 where
-        # valid): the same values as casting the masks, but compiled it is several
-        # times faster (docs: benchmarks, "the layers without an image").
-        weights = shifted_exp_weights([torch.zeros_like(d)] * len(offsets), candidate_valid, 0.0)
+        weights = uniform_weights(candidate_valid, dtype)
     # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
     # backward that keeps the weights only (see _candidates).
     refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios)
