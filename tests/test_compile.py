@@ -1,5 +1,6 @@
 """``torch.compile(fullgraph=True)`` traces the warp and the whole objective, forward and backward."""
 
+import pytest
 import torch
 import torch.nn.functional as F
 
@@ -31,9 +32,14 @@ def test_inverse_warp_traces_as_one_graph_with_its_gradient():
     torch.testing.assert_close(d2.grad, d1.grad)
 
 
-def test_the_objective_traces_as_one_graph_with_its_gradient():
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"automask": True}, {"min_reprojection": True, "automask": True}],
+    ids=["paper", "automask", "minimum + automask"],
+)
+def test_the_objective_traces_as_one_graph_with_its_gradient(options):
     depth, pose, target, sources, logits = inputs()
-    loss = DepthNormalLoss(ObjectiveConfig(ssim_weight=0.85))
+    loss = DepthNormalLoss(ObjectiveConfig(ssim_weight=0.85, **options))
     compiled = torch.compile(loss, fullgraph=True, backend="aot_eager")
     poses = pose[:, None].expand(2, 2, 4, 4)
     results = []

@@ -32,6 +32,13 @@ with area averaging (``align_corners=False`` semantics, matched by
 :func:`~depthnormal.geometry.scale_intrinsics`); photometric and gradient terms
 average over the pixels that :func:`~depthnormal.geometry.inverse_warp` marks
 valid (``mask_invalid``; see :class:`ObjectiveConfig`).
+
+Two extensions, off in the paper's configuration, come from Godard et al. (2019) for
+video where views occlude each other or the camera stands still:
+``min_reprojection`` scores each pixel by the source view that explains it best
+(:math:`S` times the mean over pixels of the per-pixel minimum, so that identical
+views give the per-view sum), and ``automask`` leaves out the pixels that an
+unwarped source explains at least as well as the warped one.
 """
 
 from __future__ import annotations
@@ -49,7 +56,7 @@ from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA, depth_to_normal
 from depthnormal.geometry.normal_to_depth import normal_to_depth
 from depthnormal.geometry.warp import inverse_warp
-from depthnormal.losses._reduce import masked_reduce
+from depthnormal.losses._views import automask, sum_of_view_means, sum_of_view_minima
 from depthnormal.losses.explainability import explainability_loss
 from depthnormal.losses.gradient import _direction_differences
 from depthnormal.losses.photometric import _photometric_error
@@ -92,6 +99,14 @@ class ObjectiveConfig:
             as a literal reading of Eq. 2 and SfMLearner's code do, which biases depth
             towards keeping points in view (see the *Warping, losses and the objective*
             docs page).
+        min_reprojection: score each pixel by the source view that explains it best
+            (the per-pixel minimum of Godard et al., 2019) instead of summing every
+            view's mean error; an extension, off in the paper's configuration (see
+            the *Warping, losses and the objective* docs page).
+        automask: drop the pixels that an unwarped source explains at least as well
+            as the warped one (static camera, objects moving with it; Godard et al.,
+            2019) from the photometric and gradient terms; an extension, off in the
+            paper's configuration.
         neighbors: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
 
@@ -120,6 +135,8 @@ class ObjectiveConfig:
     scale_decay: bool = True
     ssim_weight: float = 0.0
     mask_invalid: bool = True
+    min_reprojection: bool = False
+    automask: bool = False
     neighbors: int = 8
     max_ratio: float = 2.0
 
@@ -178,22 +195,6 @@ class ObjectiveConfig:
 
 def _resize(x: Tensor, size: tuple[int, int]) -> Tensor:
     return x if tuple(x.shape[-2:]) == size else F.interpolate(x, size=size, mode="area")
-
-
-def _sum_of_source_means(values: Tensor, weight: Tensor | None, valid: Tensor | None, n_src: int) -> Tensor:
-    """Sum over source views of each view's mean weighted value over its valid pixels.
-
-    ``values`` ``(B * S, 1, h, w)`` holds row ``b * S + s`` for view ``s``; ``weight`` and
-    ``valid`` are as in :func:`~depthnormal.losses._reduce.masked_reduce`. A view without
-    valid pixels contributes 0 (as ``photometric_loss``'s mean).
-    """
-    errors = masked_reduce(values, weight, valid, "none")
-    per_view = errors.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4))
-    if valid is None:
-        counts = per_view.new_tensor(float(errors.numel() // n_src))
-    else:
-        counts = valid.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4)).to(per_view.dtype)
-    return (per_view / counts.clamp_min(1.0)).sum()
 
 
 class DepthNormalLoss(nn.Module):
@@ -311,14 +312,24 @@ class DepthNormalLoss(nn.Module):
             images = image.repeat_interleave(n_src, dim=0)
             # In the working dtype (float32 for half inputs), as photometric_loss reduces.
             error_map = _photometric_error(warped, images, cfg.ssim_weight)
-            photometric = _sum_of_source_means(error_map, weights, valid, n_src).to(warped.dtype)
+            identity = None
+            if cfg.automask:
+                with torch.no_grad():  # the unwarped sources' errors: a mask, no gradient
+                    identity = _photometric_error(flat_sources, images, cfg.ssim_weight)
+            if cfg.min_reprojection:  # automasked by the minima over the views
+                photometric = sum_of_view_minima(error_map, weights, valid, n_src, identity)
+            if identity is not None:  # per view: for the gradient term, and the per-view means
+                valid = automask(error_map, identity, valid)
+            if not cfg.min_reprojection:
+                photometric = sum_of_view_means(error_map, weights, valid, n_src)
+            photometric = photometric.to(warped.dtype)
             terms["photometric"] = terms["photometric"] + photometric
             if cfg.depth_normal and cfg.lambda_g > 0:
                 # Batched like the photometric term: per source view, the mean over its
                 # valid differences along x plus that along y (gradient_matching_loss).
                 gradient = zero
                 for diff, m, v in _direction_differences(warped, images, weights, valid):
-                    gradient = gradient + _sum_of_source_means(diff, m, v, n_src)
+                    gradient = gradient + sum_of_view_means(diff, m, v, n_src)
                 terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient.to(warped.dtype)
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth
