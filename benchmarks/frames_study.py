@@ -201,7 +201,8 @@ def measure_static(seeds: list[int], frames: int) -> None:
 
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
-#: as it is) and "prior": synthetic street sequences trained beside the video (``prior_sequences``).
+#: as it is), "prior": synthetic street sequences trained beside the video (``prior_sequences``)
+#: and "objective": ObjectiveConfig fields changed from the quick recipe's.
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
     "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
@@ -229,6 +230,16 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
     "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
     "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
+    "strides 4, 8, 16 + 12 street sequences, automask": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "objective": {"automask": True},
+    },
+    "strides 4, 8, 16 + 12 street sequences, automask + minimum": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "objective": {"automask": True, "min_reprojection": True},
+    },
 }
 
 
@@ -285,6 +296,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         learning_rate = options.pop("learning_rate", base.learning_rate)
         trains = options.pop("train", True)
         prior = options.pop("prior", 0)
+        objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         t0 = time.perf_counter()
         try:
             snippets = FrameFolder(train_dir.frames, size=size, **options)
@@ -297,6 +309,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             height=size[0],
             width=size[1],
             learning_rate=learning_rate,
+            objective=objective,
             init_from=init_from,
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
         )
