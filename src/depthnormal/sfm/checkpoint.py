@@ -220,8 +220,9 @@ _ADDED_FIELDS = {
 }
 
 
-#: The same for ObjectiveConfig: runs before ``smoothness_mixed`` smoothed without the mixed terms.
-_ADDED_OBJECTIVE_FIELDS = {"smoothness_mixed": False}
+#: The same for ObjectiveConfig: runs before ``smoothness_mixed`` smoothed without the mixed terms,
+#: and runs before ``min_reprojection`` and ``automask`` used neither.
+_ADDED_OBJECTIVE_FIELDS = {"smoothness_mixed": False, "min_reprojection": False, "automask": False}
 
 
 def _with_added_fields(values: dict[str, Any]) -> dict[str, Any]:
