@@ -149,7 +149,7 @@ def test_pixels_no_view_sees_give_a_zero_term_and_finite_gradients():
     for automask in (False, True):
         config = ObjectiveConfig(depth_normal=False, min_reprojection=True, automask=automask)
         total, terms = DepthNormalLoss(config)(target, sources, ds, far, K, lg)
-        assert float(terms["photometric"]) == 0.0
+        assert float(terms["photometric"].detach()) == 0.0
         total.backward()
         assert all(bool(torch.isfinite(x.grad).all()) for x in ds + lg)
 
