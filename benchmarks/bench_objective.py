@@ -4,6 +4,7 @@ Usage::
 
     python -m benchmarks.bench_objective              # B=4, 128x416, 2 sources, 4 scales
     python -m benchmarks.bench_objective --no-compile
+    python -m benchmarks.bench_objective --no-compile --extensions --ssim-weight 0.85 --height 96 --width 128
 
 Prints median forward and forward+backward times (ms) of ``inverse_warp`` and of
 ``DepthNormalLoss`` with the d-n layers on (Eq. 9, the paper's full model) and off
@@ -20,12 +21,16 @@ Every case is warmed up (compiled) first; then ``--repeats`` rounds each time ev
 case a few times in turn, so that the machine's drift hits all cases alike. The
 table gives the median over rounds of each round's median, and the added time is the
 median over rounds of the paired difference to the baseline of the same round.
+``--extensions`` adds the automask and the per-pixel minimum
+(``ObjectiveConfig.automask``, ``min_reprojection``) to both objectives, and
+``--ssim-weight`` sets the photometric term's SSIM share in every case.
 Compiled cases are timed with gradients only (a forward under ``torch.no_grad``
 would compile a second graph; training runs forward+backward).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 import sys
@@ -60,6 +65,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sources", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=10)
     parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument(
+        "--ssim-weight", type=float, default=0.0, help="SSIM share of the photometric term (quick: 0.85)"
+    )
+    parser.add_argument(
+        "--extensions",
+        action="store_true",
+        help="also time Eq. 7 and Eq. 9 with the automask, and with the automask and the per-pixel minimum",
+    )
     args = parser.parse_args(argv)
 
     target, src, depths, vec, logits, K = make_inputs(
@@ -68,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
     leaves = [*depths, vec, *logits]
 
     def objective(config: ObjectiveConfig):
-        loss = DepthNormalLoss(config)
+        loss = DepthNormalLoss(dataclasses.replace(config, ssim_weight=args.ssim_weight))
 
         def run(*xs):
             ds, v, ls = xs[: args.scales], xs[args.scales], xs[args.scales + 1 :]
@@ -103,6 +116,14 @@ def main(argv: list[str] | None = None) -> None:
         ),
         checks_off: (without_checks(objective(ObjectiveConfig())), leaves),
     }
+    if args.extensions:
+        for label, depth_normal in (("Eq. 7", False), ("Eq. 9", True)):
+            for extra, options in (
+                ("automask", {"automask": True}),
+                ("automask + minimum", {"automask": True, "min_reprojection": True}),
+            ):
+                config = ObjectiveConfig(depth_normal=depth_normal, **options)
+                cases[f"{label} + {extra}"] = (objective(config), leaves)
     modes = ["eager"] if args.no_compile else ["eager", "compiled"]
     runners: dict[tuple[str, str], tuple[Callable[[], None] | None, Callable[[], None]]] = {}
     for mode in modes:
