@@ -230,6 +230,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
     "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
     "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
+    "strides 4, 8, 16, automask": {"strides": (4, 8, 16), "objective": {"automask": True}},
     "strides 4, 8, 16 + 12 street sequences, automask": {
         "strides": (4, 8, 16),
         "prior": 12,
