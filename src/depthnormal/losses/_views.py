@@ -99,6 +99,5 @@ def sum_of_view_minima(
 
 def automask(values: Tensor, identity: Tensor, valid: Tensor | None) -> Tensor:
     """Per view, the valid pixels whose warped error is below the unwarped source's error."""
-    with torch.no_grad():
-        moving = values < identity
+    moving = values < identity  # a comparison: no gradient flows through the mask
     return moving if valid is None else valid & moving

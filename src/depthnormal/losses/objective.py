@@ -316,19 +316,19 @@ class DepthNormalLoss(nn.Module):
             if cfg.automask:
                 with torch.no_grad():  # the unwarped sources' errors: a mask, no gradient
                     identity = _photometric_error(flat_sources, images, cfg.ssim_weight)
-            if cfg.min_reprojection:  # automasked by the minima over the views
+            # Per view; the gradient term uses it too. The minimum automasks by its minima.
+            kept = valid if identity is None else automask(error_map, identity, valid)
+            if cfg.min_reprojection:
                 photometric = sum_of_view_minima(error_map, weights, valid, n_src, identity)
-            if identity is not None:  # per view: for the gradient term, and the per-view means
-                valid = automask(error_map, identity, valid)
-            if not cfg.min_reprojection:
-                photometric = sum_of_view_means(error_map, weights, valid, n_src)
+            else:
+                photometric = sum_of_view_means(error_map, weights, kept, n_src)
             photometric = photometric.to(warped.dtype)
             terms["photometric"] = terms["photometric"] + photometric
             if cfg.depth_normal and cfg.lambda_g > 0:
                 # Batched like the photometric term: per source view, the mean over its
                 # valid differences along x plus that along y (gradient_matching_loss).
                 gradient = zero
-                for diff, m, v in _direction_differences(warped, images, weights, valid):
+                for diff, m, v in _direction_differences(warped, images, weights, kept):
                     gradient = gradient + sum_of_view_means(diff, m, v, n_src)
                 terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient.to(warped.dtype)
             decay = 2.0**level if cfg.scale_decay else 1.0
