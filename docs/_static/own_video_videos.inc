@@ -26,7 +26,7 @@
      - 52.67
      - +0.20
    * -  
-     - + 12 street sequences
+     - the video + 12 street sequences
      - 0.2158
      - 25.09
      - +0.24
@@ -34,7 +34,7 @@
      - 57.76
      - +0.73
    * -  
-     - + 24 street sequences
+     - the video + 24 street sequences
      - 0.2222
      - 36.06
      - +0.58
@@ -58,7 +58,7 @@
      - 71.64
      - -0.25
    * -  
-     - + 12 street sequences
+     - the video + 12 street sequences
      - **0.2150**
      - 54.66
      - +0.69
@@ -66,7 +66,7 @@
      - 59.80
      - +0.76
    * -  
-     - + 24 street sequences
+     - the video + 24 street sequences
      - 0.2763
      - 63.67
      - +0.76
@@ -90,7 +90,7 @@
      - 14.42
      - -0.23
    * -  
-     - + 12 street sequences
+     - the video + 12 street sequences
      - **0.2182**
      - 44.46
      - +0.78
@@ -98,7 +98,7 @@
      - 59.55
      - +0.60
    * -  
-     - + 24 street sequences
+     - the video + 24 street sequences
      - **0.1924**
      - 39.87
      - +0.79
@@ -122,7 +122,7 @@
      - 60.44
      - +0.10
    * -  
-     - + 12 street sequences
+     - the video + 12 street sequences
      - 0.2967
      - 42.56
      - +0.01
@@ -130,7 +130,7 @@
      - 64.24
      - +0.66
    * -  
-     - + 24 street sequences
+     - the video + 24 street sequences
      - 0.3207
      - 52.41
      - +0.21
@@ -154,7 +154,7 @@
      - 80.38
      - -0.20
    * -  
-     - + 12 street sequences
+     - the video + 12 street sequences
      - **0.2748**
      - 58.17
      - +0.62
@@ -162,7 +162,7 @@
      - 55.84
      - +0.56
    * -  
-     - + 24 street sequences
+     - the video + 24 street sequences
      - 0.3082
      - 53.69
      - +0.37
