@@ -1,0 +1,132 @@
+"""The benchmark scripts: the GPU script's commands on the CPU at a tiny size, and depth_relief.
+
+``benchmarks/bench_gpu.sh`` runs only where a CUDA GPU is, which is rarely where the
+code changes; these tests keep its commands in step with the scripts they call
+(variant names, flags) and check the arithmetic of the tables they print: each
+baseline's ratio to itself is 1, and every ratio is the quotient of the times in
+its row. ``benchmarks/depth_relief.py`` is checked on maps of known shape and relief.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+import torch
+
+from benchmarks import bench_step
+
+GPU_SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_gpu.sh"
+# Arguments appended to each command (argparse keeps the last value): the CPU, a tiny size.
+TINY = {
+    "bench_step": shlex.split(
+        "--device cpu --height 32 --width 64 --net-width 0.125 --repeats 1 --steps-per-turn 1"
+    ),
+    "bench_normals": shlex.split("--device cpu --batch 1 --height 16 --width 32 --repeats 1 --no-memory"),
+}
+
+
+def _script_variants() -> list[str]:
+    found = re.search(r'^variants="([^"]*)"', GPU_SCRIPT.read_text(), re.MULTILINE)
+    assert found, "bench_gpu.sh defines no variants"
+    return [name.strip() for name in found.group(1).split(",")]
+
+
+def _script_commands() -> list[tuple[str, list[str]]]:
+    """``(module, arguments)`` of each benchmark the script runs, its shell variables filled in."""
+    variants = ",".join(_script_variants())
+    commands = []
+    for line in GPU_SCRIPT.read_text().splitlines():
+        found = re.search(r"python -m benchmarks\.(\w+)(.*)$", line)
+        if found:
+            rest = found.group(2).replace('"$variants"', shlex.quote(variants)).replace('"$batch"', "4")
+            commands.append((found.group(1), shlex.split(rest)))
+    return commands
+
+
+def _table(output: str) -> tuple[list[str], list[list[str]]]:
+    lines = [line for line in output.splitlines() if line.startswith("|")]
+    cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines]
+    return cells[0], cells[2:]
+
+
+def test_the_gpu_script_names_known_variants_and_benchmarks() -> None:
+    assert set(_script_variants()) <= set(bench_step.VARIANTS)
+    modules = [module for module, _ in _script_commands()]
+    assert modules == ["bench_step", "bench_normals"]
+    for module in modules:
+        assert callable(importlib.import_module(f"benchmarks.{module}").main)
+
+
+def _run(
+    module: str, arguments: list[str], capsys: pytest.CaptureFixture[str]
+) -> tuple[list[str], list[list[str]]]:
+    importlib.import_module(f"benchmarks.{module}").main(arguments)
+    return _table(capsys.readouterr().out)
+
+
+def _uncompiled(arguments: list[str]) -> list[str]:
+    """The arguments with the compiled step variants left out (they compile for minutes)."""
+    out = list(arguments)
+    if "--variants" in out:
+        i = out.index("--variants") + 1
+        out[i] = ",".join(n for n in out[i].split(",") if not bench_step.VARIANTS[n].get("compile"))
+    return out
+
+
+@pytest.mark.parametrize("slow_parts", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_the_gpu_script_commands_run_and_their_ratios_add_up(
+    slow_parts: bool, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for module, arguments in _script_commands():
+        if not slow_parts:
+            arguments = _uncompiled(arguments) + (["--no-compile"] if module == "bench_normals" else [])
+        header, rows = _run(module, arguments + TINY[module], capsys)
+        if module == "bench_step":
+            names = [n for n in _script_variants() if slow_parts or not bench_step.VARIANTS[n].get("compile")]
+            assert [row[0] for row in rows] == names
+            for name, base, full, base_ratio, full_ratio, overhead, _ in rows:
+                b, f = float(base), float(full)
+                assert b > 0, name
+                assert f > 0, name
+                # Times are printed to the millisecond and ratios to 1e-3, from unrounded medians.
+                assert float(overhead) == pytest.approx(f / b, abs=0.5 / b + 0.5 * f / b**2 + 1e-3), name
+                q, r = float(full_ratio), float(base_ratio)
+                assert q / r == pytest.approx(float(overhead), abs=5e-4 * (1 + q / r) / r + 1e-3), name
+            assert rows[0][3] == "1.000"
+        else:
+            eager = {row[1]: row for row in rows if row[0] == "eager"}
+            assert "kornia depth_to_normals" in eager
+            assert "depth_to_normal (8 nb, edge-aware)" in eager
+            kornia = float(eager["kornia depth_to_normals"][3])
+            assert eager["kornia depth_to_normals"][5] == "1.00"
+            for row in rows:
+                assert float(row[3]) > 0, row
+                # Times and ratios are printed to 1e-2, from unrounded medians.
+                q = float(row[3]) / kornia
+                assert float(row[5]) == pytest.approx(q, abs=0.005 * (1 + q) / kornia + 0.006), row
+            if slow_parts:
+                assert {row[0] for row in rows} == {"eager", "compiled"}
+                assert header[-1] == "fwd+bwd / kornia compiled"
+
+
+def test_depth_relief_separates_shape_from_relief() -> None:
+    from benchmarks.depth_relief import relief_statistics
+
+    truth = torch.linspace(1.0, 9.0, 24 * 32).reshape(1, 1, 24, 32)
+    # The right shape with half the relief, at another scale: a gain of 2 restores the truth.
+    halved = relief_statistics(3.0 * truth.sqrt(), truth, max_depth=80.0)
+    assert halved["log_corr"] == pytest.approx(1.0, abs=1e-6)
+    assert halved["relief"] == pytest.approx(0.5, abs=1e-6)
+    assert halved["best_gain"] == pytest.approx(0.0, abs=1e-6)
+    assert halved["abs_rel"] > 0.1
+    # Near and far swapped: no gain helps more than flattening it (gain 0, the constant).
+    swapped = relief_statistics(1.0 / truth, truth, max_depth=80.0)
+    flat = relief_statistics(torch.ones_like(truth), truth, max_depth=80.0)
+    assert swapped["log_corr"] == pytest.approx(-1.0, abs=1e-6)
+    assert flat["relief"] == 0.0
+    assert swapped["best_gain"] == pytest.approx(flat["abs_rel"], abs=1e-6)
+    assert flat["best_gain"] == pytest.approx(flat["abs_rel"], abs=1e-6)
