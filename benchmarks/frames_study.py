@@ -234,6 +234,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "static_threshold": STATIC_THRESHOLD,
         "prior": 12,
     },
+    "strides 8, 16, 32 + 12 street sequences": {"strides": (8, 16, 32), "prior": 12},
     "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
     "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
     "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
