@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from depthnormal.losses import DepthNormalLoss
-from depthnormal.sfm import TrainConfig, build_models, train, training_step
-from depthnormal.sfm.acceleration import grad_scaler, make_adam, precision_context
+from depthnormal.sfm import RECIPES, TrainConfig, acceleration, build_models, train, training_step
+from depthnormal.sfm.acceleration import grad_scaler, make_adam, precision_context, resolve_precision
 from depthnormal.sfm.checkpoint import check_resumable
 
 
@@ -110,3 +110,35 @@ def test_unknown_speed_options_are_refused():
         TrainConfig(precision="fp8")
     with pytest.raises(ValueError, match="adam must be one of"):
         TrainConfig(adam="lion")
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_auto_precision_is_bfloat16_only_where_it_is_native(native, monkeypatch):
+    monkeypatch.setattr(acceleration, "native_bfloat16", lambda device: native)
+    cpu = torch.device("cpu")
+    assert resolve_precision("auto", cpu) == ("bf16" if native else "fp32")
+    for concrete in ("fp32", "bf16", "fp16"):  # asked for explicitly, kept whatever the device
+        assert resolve_precision(concrete, cpu) == concrete
+    with precision_context("auto", cpu):
+        dtype = torch.nn.Linear(4, 4)(torch.rand(2, 4)).dtype
+    assert dtype == (torch.bfloat16 if native else torch.float32)
+    assert grad_scaler("auto", cpu) is None  # auto never means float16
+    # The step runs the networks as the resolved precision does, to the bit.
+    disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
+    batch = tiny_batch()
+    auto, _, _ = training_step(disp_net, pose_net, DepthNormalLoss(), batch, precision="auto")
+    resolved, _, _ = training_step(
+        disp_net, pose_net, DepthNormalLoss(), batch, precision="bf16" if native else "fp32"
+    )
+    assert torch.equal(auto, resolved)
+
+
+def test_the_paper_recipe_asks_for_bfloat16_where_native_and_resumes_across_devices():
+    assert RECIPES["paper"].precision == "auto"
+    assert RECIPES["quick"].precision == "fp32"
+    # What is checked on resume is the option asked for, not what a device made of it.
+    saved = TrainConfig(stage2_steps=0, precision="auto")
+    check_resumable(saved, dataclasses.replace(saved), step=10)
+    with pytest.raises(ValueError, match="precision"):
+        check_resumable(saved, dataclasses.replace(saved, precision="bf16"), step=10)
+    assert acceleration.native_bfloat16(torch.device("cpu")) in (True, False)

@@ -4,7 +4,10 @@ Each option leaves what a step computes unchanged up to floating-point rounding:
 
 * ``precision``: ``"bf16"`` or ``"fp16"`` run the two networks under
   :func:`torch.autocast` (convolutions in the half type, on CPUs with AMX/AVX-512
-  bfloat16 and on GPUs with tensor cores much faster than float32). Their outputs --
+  bfloat16 and on GPUs with tensor cores much faster than float32; on a CPU without
+  bfloat16 instructions much slower). ``"auto"`` is ``"bf16"`` where the device computes
+  bfloat16 natively (:func:`native_bfloat16`) and ``"fp32"`` elsewhere
+  (:func:`resolve_precision`). Their outputs --
   disparities, pose vectors, explainability logits -- are cast back to float32 before
   the objective, so the losses, the d-n layers and the warp compute in float32 as in
   a float32 step (they switch autocast off for themselves anyway). ``"fp16"`` scales
@@ -31,13 +34,55 @@ from torch import nn
 
 from depthnormal.losses import DepthNormalLoss
 
-__all__ = ["PRECISIONS", "AdamImplementation", "Precision", "make_adam", "precision_context"]
+__all__ = [
+    "PRECISIONS",
+    "AdamImplementation",
+    "Precision",
+    "make_adam",
+    "native_bfloat16",
+    "precision_context",
+    "resolve_precision",
+]
 
-Precision = Literal["fp32", "bf16", "fp16"]
+Precision = Literal["fp32", "bf16", "fp16", "auto"]
 AdamImplementation = Literal["for-loop", "foreach", "fused"]
 
-#: The ``precision`` choices and the autocast dtype of each (None: no autocast).
+#: The concrete ``precision`` choices and the autocast dtype of each (None: no autocast).
 PRECISIONS: dict[str, torch.dtype | None] = {"fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}
+
+
+def native_bfloat16(device: torch.device) -> bool:
+    """Whether ``device`` computes bfloat16 convolutions natively, so that autocast to it pays.
+
+    CUDA: :func:`torch.cuda.is_bf16_supported`. CPU: AMX tiles or AVX-512 BF16
+    instructions; without them oneDNN emulates bfloat16 and a step is many times
+    slower than in float32.
+
+    Example:
+        >>> native_bfloat16(torch.device("meta"))
+        False
+    """
+    if device.type == "cuda":
+        return bool(torch.cuda.is_bf16_supported())
+    if device.type == "cpu":
+        # torch has no public query for these; its private ones are absent from older builds.
+        checks = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
+        return any(bool(getattr(torch.cpu, name, lambda: False)()) for name in checks)
+    return False
+
+
+def resolve_precision(precision: Precision, device: torch.device) -> Precision:
+    """The concrete precision of a step: ``"auto"`` is ``"bf16"`` where native, else ``"fp32"``.
+
+    Example:
+        >>> resolve_precision("fp16", torch.device("cpu"))
+        'fp16'
+        >>> resolve_precision("auto", torch.device("meta"))
+        'fp32'
+    """
+    if precision != "auto":
+        return precision
+    return "bf16" if native_bfloat16(device) else "fp32"
 
 
 def precision_context(precision: Precision, device: torch.device) -> contextlib.AbstractContextManager[Any]:
@@ -48,7 +93,7 @@ def precision_context(precision: Precision, device: torch.device) -> contextlib.
         ...     torch.nn.Linear(4, 4)(torch.rand(2, 4)).dtype
         torch.bfloat16
     """
-    dtype = PRECISIONS[precision]
+    dtype = PRECISIONS[resolve_precision(precision, device)]
     if dtype is None:
         return contextlib.nullcontext()
     return torch.autocast(device.type, dtype=dtype)
@@ -56,7 +101,7 @@ def precision_context(precision: Precision, device: torch.device) -> contextlib.
 
 def grad_scaler(precision: Precision, device: torch.device) -> torch.amp.GradScaler | None:
     """A gradient scaler for ``"fp16"`` (whose small gradients underflow), else None."""
-    if precision != "fp16":
+    if resolve_precision(precision, device) != "fp16":
         return None
     return torch.amp.GradScaler(device.type)
 

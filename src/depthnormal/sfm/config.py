@@ -137,8 +137,9 @@ class TrainConfig:
         num_workers: data-loading worker processes.
         device: ``"cpu"`` or ``"cuda"``.
         precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"``: the networks under autocast,
-            the objective in float32 (fp16 with a gradient scaler); see
-            :mod:`depthnormal.sfm.acceleration`.
+            the objective in float32 (fp16 with a gradient scaler); ``"auto"``:
+            ``"bf16"`` where the device computes bfloat16 natively, else ``"fp32"``;
+            see :mod:`depthnormal.sfm.acceleration`.
         channels_last: the networks' weights and inputs in channels-last memory order.
         compile: compile the networks (:meth:`torch.nn.Module.compile`) and the
             objective (:func:`torch.compile`); the first steps of each stage compile.
@@ -319,7 +320,8 @@ QUICK = TrainConfig()
 #: The paper's configuration: full-width networks at 128 x 416, learning rate 2e-4,
 #: the paper's objective (:class:`~depthnormal.losses.ObjectiveConfig`'s defaults), depth as
 #: predicted, and 50 000 + 10 000 steps (5 + 1 KITTI epochs at batch 4); the networks in
-#: bfloat16 autocast and channels-last order (the objective in float32).
+#: channels-last order and, where the device computes bfloat16 natively, in bfloat16
+#: autocast (``precision="auto"``; the objective in float32).
 PAPER = dataclasses.replace(
     QUICK,
     height=128,
@@ -335,7 +337,7 @@ PAPER = dataclasses.replace(
     preview_every=5000,
     checkpoint_every=5000,
     log_every=100,
-    precision="bf16",
+    precision="auto",
     channels_last=True,
 )
 

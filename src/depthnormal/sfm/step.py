@@ -17,7 +17,7 @@ from torch import Tensor, nn
 from depthnormal._checks import disable_checks
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
-from depthnormal.sfm.acceleration import Precision, precision_context
+from depthnormal.sfm.acceleration import Precision, precision_context, resolve_precision
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.models import DispNet, PoseExpNet, disparity_to_depth
 from depthnormal.sfm.pending import PendingSteps
@@ -66,7 +66,8 @@ def training_step(
             :class:`~depthnormal.sfm.TrainConfig`).
         precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"`` to run the networks under
             autocast; their outputs are cast to float32 before the objective
-            (:mod:`depthnormal.sfm.acceleration`).
+            (:mod:`depthnormal.sfm.acceleration`); ``"auto"``: ``"bf16"`` where the
+            device computes it natively, else ``"fp32"``.
 
     The pose conversion and the objective run with the value checks off
     (:func:`depthnormal.disable_checks`): non-finite predictions show up in the returned
@@ -86,6 +87,7 @@ def training_step(
         (0, 4)
     """
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
+    precision = resolve_precision(precision, target.device)
     with precision_context(precision, target.device):
         disparities = disp_net(target)
         pose_vec, logits = pose_net(target, sources)

@@ -50,7 +50,13 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
 from depthnormal.losses.objective import DepthNormalLoss
-from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
+from depthnormal.sfm.acceleration import (
+    compiled_objective,
+    grad_scaler,
+    make_adam,
+    prepare_networks,
+    resolve_precision,
+)
 from depthnormal.sfm.checkpoint import remove_stale_temporaries, save_checkpoint, save_config
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.build import build_datasets
@@ -244,7 +250,8 @@ def train(
     objectives = {
         s: compiled_objective(DepthNormalLoss(config.stage_objective(s)), config.compile) for s in (1, 2)
     }
-    scaler = grad_scaler(config.precision, device)
+    precision = resolve_precision(config.precision, device)  # "auto" decided once, here
+    scaler = grad_scaler(precision, device)
     loader = DataLoader(
         train_set,
         batch_sampler=sampler,
@@ -280,7 +287,7 @@ def train(
                 objectives[stage],
                 batch,
                 normalize_depth=config.normalize_depth,
-                precision=config.precision,
+                precision=precision,
             )
             optimizer.zero_grad(set_to_none=True)
             if scaler is None:
