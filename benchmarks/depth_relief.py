@@ -29,13 +29,14 @@ import argparse
 from pathlib import Path
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 
 from benchmarks.harness import markdown_table
 from depthnormal.metrics import depth_metrics
+from depthnormal.metrics.depth import evaluated_pixels
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
-from depthnormal.sfm.models import DispNet, disparity_to_depth
+from depthnormal.sfm.models import DispNet
+from depthnormal.sfm.predict import predict_depth
 from depthnormal.sfm.restore import read_run_checkpoint
 
 GAINS = torch.linspace(0.0, 2.0, 41)
@@ -43,7 +44,7 @@ GAINS = torch.linspace(0.0, 2.0, 41)
 
 def relief_statistics(prediction: Tensor, truth: Tensor, max_depth: float) -> dict[str, float]:
     """The table's quantities for one frame: prediction and truth ``(1, 1, H, W)``."""
-    evaluated = (truth > 1e-3) & (truth < max_depth)
+    evaluated = evaluated_pixels(prediction, truth, None, 1e-3, max_depth, None)
     log_p, log_t = prediction[evaluated].log(), truth[evaluated].log()
     log_p, log_t = log_p - log_p.mean(), log_t - log_t.mean()
     spread = float(log_t.std())
@@ -77,21 +78,17 @@ def main(argv: list[str] | None = None) -> None:
     data = FrameFolderEvaluation(args.frames, args.depth)
     sums = dict.fromkeys(("abs_rel", "log_corr", "relief", "best_gain"), 0.0)
     constant = 0.0
-    with torch.no_grad():
-        for i in range(len(data)):
-            item = data[i]
-            image, truth = item["image"][None], item["depth"][None]
-            small = F.interpolate(image, size=(config.height, config.width), mode="area")
-            prediction = disparity_to_depth(disp_net(small)[0])
-            prediction = F.interpolate(
-                prediction, size=truth.shape[-2:], mode="bilinear", align_corners=False
-            )
-            for name, value in relief_statistics(prediction, truth, args.max_depth).items():
-                sums[name] += value
-            flat = torch.ones_like(truth)
-            constant += float(
-                depth_metrics(flat, truth, median_scaling=True, max_depth=args.max_depth)["abs_rel"]
-            )
+    size = (config.height, config.width)
+    for i in range(len(data)):
+        item = data[i]
+        truth = item["depth"][None]
+        prediction = predict_depth(disp_net, item["image"], size)[None]
+        for name, value in relief_statistics(prediction, truth, args.max_depth).items():
+            sums[name] += value
+        flat = torch.ones_like(truth)
+        constant += float(
+            depth_metrics(flat, truth, median_scaling=True, max_depth=args.max_depth)["abs_rel"]
+        )
     n = len(data)
     means = {name: value / n for name, value in sums.items()}
     print(f"{args.checkpoint} on {args.frames} ({n} frames, median scaling, cap {args.max_depth:g} m)\n")
