@@ -8,9 +8,10 @@ Usage::
 Both compute the same map (the 3x3 Gaussian-window SSIM of
 ``kornia.metrics.ssim(x, y, window_size=3)``; ``tests/losses/test_ssim.py``
 compares them to 1e-12): Kornia filters the five local moments with five
-separable convolutions, :mod:`depthnormal.losses._ssim` with one depthwise
-convolution of the stacked moments. Times are medians of forward+backward of the
-map's mean with respect to both images, in this process, interleaved.
+separable convolutions under autograd, :mod:`depthnormal.losses._ssim` filters the
+stacked moments in one separable pass and has a closed-form backward. Times are
+medians of forward+backward of the map's mean with respect to both images, in this
+process, interleaved.
 """
 
 from __future__ import annotations

@@ -1,28 +1,48 @@
-r"""The 3x3 SSIM map of the photometric term, with its five local moments filtered in one pass.
+r"""The 3x3 SSIM map of the photometric term, with a hand-written backward.
 
 .. math::
 
-    \mathrm{SSIM}(x, y) = \frac{(2\mu_x\mu_y + c_1)(2\sigma_{xy} + c_2)}
-    {(\mu_x^2 + \mu_y^2 + c_1)(\sigma_x^2 + \sigma_y^2 + c_2) + \epsilon}
+    \mathrm{SSIM}(x, y) = \frac{A B}{E F + \epsilon}, \quad
+    A = 2\mu_x\mu_y + c_1, \; B = 2(\overline{xy} - \mu_x\mu_y) + c_2, \;
+    E = \mu_x^2 + \mu_y^2 + c_1, \; F = \overline{x^2} - \mu_x^2 + \overline{y^2} - \mu_y^2 + c_2,
 
 with :math:`c_1 = 0.01^2`, :math:`c_2 = 0.03^2`, :math:`\epsilon = 10^{-12}`, and the
-local moments taken under a 3x3 sampled Gaussian window (:math:`\sigma = 1.5`) over a
-reflect-padded image: exactly the map of ``kornia.metrics.ssim(x, y, window_size=3)``
-(Wang et al., 2004), which the tests compare it with.
+local moments :math:`\mu_x = \mathcal{G}x`, :math:`\overline{xy} = \mathcal{G}(xy)`, ...
+taken under a 3x3 sampled Gaussian window (:math:`\sigma = 1.5`) over a reflect-padded
+image: exactly the map of ``kornia.metrics.ssim(x, y, window_size=3)`` (Wang et al.,
+2004), which the tests compare it with.
 
-Kornia's map is the semantics we want, but it filters the five moments
-:math:`x, y, x^2, y^2, xy` with five separable convolutions (ten kernel calls
-forward and again backward). At the training sizes that made SSIM the largest
-cost of the objective, so here the moments are stacked along the channels and
-filtered by one depthwise 3x3 convolution.
+Kornia's map is the semantics we want, but it filters the five moments with five
+separable convolutions, and autograd keeps and differentiates every intermediate map.
+Here the five moments are stacked and filtered in one pass, separably: the window is
+the outer product of the taps :math:`(o, m, o)`, so :math:`\mathcal{G}` is a 3-tap
+filter along the width, then along the height, each on views shifted by one pixel.
+The backward is short in closed form: with :math:`S = \mathrm{SSIM}` and
+:math:`D = E F + \epsilon`,
+
+.. math::
+
+    \frac{\partial S}{\partial \overline{xy}} = \frac{2A}{D}, \quad
+    \frac{\partial S}{\partial \overline{x^2}} = \frac{\partial S}{\partial \overline{y^2}}
+    = -\frac{S E}{D}, \quad
+    \frac{\partial S}{\partial \mu_x} = \frac{2}{D}\big(\mu_y (B - A) - S \mu_x (F - E)\big)
+
+(and :math:`\mu_x \leftrightarrow \mu_y`), and the gradients of the moments return to the
+images through the adjoint filter :math:`\mathcal{G}^\top`: the same taps over a
+zero-padded map, with the reflected border pixels' shares folded back onto the pixels
+they mirror. Then :math:`\partial L / \partial x = \mathcal{G}^\top g_{\mu_x} +
+2x\,\mathcal{G}^\top g_{x^2} + y\,\mathcal{G}^\top g_{xy}`, where :math:`g_{x^2} =
+g_{y^2}` is filtered once. The backward is written in differentiable operations; when a
+graph of it is asked for (higher-order gradients) it recomputes the moments from the
+images, so those gradients are exact too.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 
 __all__: list[str] = []
@@ -38,28 +58,85 @@ def _gaussian_taps() -> tuple[float, float]:
     return outer / (1.0 + 2.0 * outer), 1.0 / (1.0 + 2.0 * outer)
 
 
-def _pad_reflect(x: Tensor) -> Tensor:
-    """Pad H and W by one pixel, mirrored; a singleton axis repeats its one pixel."""
-    if x.shape[-1] > 1 and x.shape[-2] > 1:
-        return F.pad(x, (1, 1, 1, 1), mode="reflect")
-    width_mode = "reflect" if x.shape[-1] > 1 else "replicate"
-    height_mode = "reflect" if x.shape[-2] > 1 else "replicate"
-    x = F.pad(x, (1, 1, 0, 0), mode=width_mode)
-    return F.pad(x, (0, 0, 1, 1), mode=height_mode)
+_OUTER, _MIDDLE = _gaussian_taps()
+
+
+def _filter_axis(x: Tensor, dim: int) -> Tensor:
+    """The 3-tap Gaussian along ``dim`` over a reflect-padded ``x`` (a singleton axis repeats its pixel)."""
+    n = x.shape[dim]
+    if n == 1:
+        return x * (2.0 * _OUTER + _MIDDLE)
+    padded = torch.cat([x.narrow(dim, 1, 1), x, x.narrow(dim, n - 2, 1)], dim=dim)
+    out = padded.narrow(dim, 0, n) + padded.narrow(dim, 2, n)
+    return out.mul_(_OUTER).add_(x, alpha=_MIDDLE)
+
+
+def _adjoint_axis(g: Tensor, dim: int) -> Tensor:
+    """The adjoint of :func:`_filter_axis`: the taps over a zero-padded ``g``, mirrored shares folded back."""
+    n = g.shape[dim]
+    if n == 1:
+        return g * (2.0 * _OUTER + _MIDDLE)
+    zero = torch.zeros_like(g.narrow(dim, 0, 1))
+    padded = torch.cat([zero, g, zero], dim=dim)
+    out = (padded.narrow(dim, 0, n) + padded.narrow(dim, 2, n)).mul_(_OUTER).add_(g, alpha=_MIDDLE)
+    # Padding copied pixel 1 to -1 and pixel n - 2 to n: their outer taps reach back there.
+    out.narrow(dim, 1, 1).add_(g.narrow(dim, 0, 1), alpha=_OUTER)
+    out.narrow(dim, n - 2, 1).add_(g.narrow(dim, n - 1, 1), alpha=_OUTER)
+    return out
+
+
+def _gaussian(x: Tensor) -> Tensor:
+    return _filter_axis(_filter_axis(x, -1), -2)
+
+
+def _gaussian_adjoint(g: Tensor) -> Tensor:
+    return _adjoint_axis(_adjoint_axis(g, -2), -1)
+
+
+def _moments(x: Tensor, y: Tensor) -> Tensor:
+    """The five local moments ``(5, B, C, H, W)``: mu_x, mu_y, E[x^2], E[y^2], E[xy]."""
+    return _gaussian(torch.stack([x, y, x * x, y * y, x * y]))
+
+
+def _factors(local: Tensor) -> tuple[Tensor, ...]:
+    mu_x, mu_y, xx, yy, xy = local.unbind(0)
+    mu_xy = mu_x * mu_y
+    mu_xx = mu_x * mu_x
+    mu_yy = mu_y * mu_y
+    a = 2.0 * mu_xy + _C1
+    b = 2.0 * (xy - mu_xy) + _C2
+    e = mu_xx + mu_yy + _C1
+    f = (xx - mu_xx) + (yy - mu_yy) + _C2
+    return mu_x, mu_y, a, b, e, f, e * f + _EPS
+
+
+class _SSIMMap(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx: Any, x: Tensor, y: Tensor) -> Tensor:
+        local = _moments(x, y)
+        _, _, a, b, _, _, d = _factors(local)
+        ctx.save_for_backward(x, y, local)
+        return (a * b) / d
+
+    @staticmethod
+    def backward(ctx: Any, grad: Tensor) -> tuple[Tensor | None, Tensor | None]:
+        x, y, local = ctx.saved_tensors
+        if torch.is_grad_enabled():  # a graph of this backward is built: the moments must be in it
+            local = _moments(x, y)
+        mu_x, mu_y, a, b, e, f, d = _factors(local)
+        scaled = grad / d
+        ssim = (a * b) / d
+        shape_term = ssim * (f - e)
+        g_mu = torch.stack([mu_y * (b - a) - shape_term * mu_x, mu_x * (b - a) - shape_term * mu_y])
+        back = _gaussian_adjoint(
+            torch.stack([*(2.0 * scaled * g_mu).unbind(0), -ssim * e * scaled, 2.0 * a * scaled])
+        )
+        g_mu_x, g_mu_y, g_square, g_cross = back.unbind(0)
+        grad_x = g_mu_x + 2.0 * x * g_square + y * g_cross if ctx.needs_input_grad[0] else None
+        grad_y = g_mu_y + 2.0 * y * g_square + x * g_cross if ctx.needs_input_grad[1] else None
+        return grad_x, grad_y
 
 
 def ssim_map(x: Tensor, y: Tensor) -> Tensor:
     """Per-pixel, per-channel SSIM of two ``(B, C, H, W)`` images of one floating dtype, in ``[-1, 1]``."""
-    channels = x.shape[1]
-    moments = torch.cat([x, y, x * x, y * y, x * y], dim=1)
-    outer, middle = _gaussian_taps()
-    taps = torch.tensor([outer, middle, outer], dtype=x.dtype, device=x.device)
-    window = (taps[:, None] * taps[None, :]).expand(5 * channels, 1, 3, 3)
-    local = F.conv2d(_pad_reflect(moments), window, groups=5 * channels)
-    mu_x, mu_y, xx, yy, xy = local.split(channels, dim=1)
-    mu_xy = mu_x * mu_y
-    mu_xx = mu_x * mu_x
-    mu_yy = mu_y * mu_y
-    numerator = (2.0 * mu_xy + _C1) * (2.0 * (xy - mu_xy) + _C2)
-    denominator = (mu_xx + mu_yy + _C1) * ((xx - mu_xx) + (yy - mu_yy) + _C2)
-    return numerator / (denominator + _EPS)
+    return _SSIMMap.apply(x, y)
