@@ -21,7 +21,9 @@ Subcommands (each registers a parser and the function that runs it):
   ``normals (T, 3, H, W)``, ``labels (T, 1, H, W)``, ``planar (T, 1, H, W)``,
   ``world_to_camera (T, 4, 4)``, ``intrinsics (3, 3)``, ``family`` and ``seed``.
 
-Bad options exit with status 2 and argparse's message; a bad configuration, a
+Every subcommand starts by keeping freed memory in the process for reuse
+(:func:`~depthnormal.sfm.allocator.keep_freed_memory`: fewer page faults, the same
+values). Bad options exit with status 2 and argparse's message; a bad configuration, a
 missing or malformed file, an unusable output folder or a missing optional package
 stops with one line naming it (status 2), before any work; a diverging run stops
 with one line naming the step and the loss term (status 1). ``depthnormal
@@ -147,10 +149,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         wrote ... (1 frames, 8x26)
         0
     """
+    from depthnormal.sfm.allocator import keep_freed_memory
     from depthnormal.sfm.commands import _report_error
     from depthnormal.sfm.guard import TrainingDivergedError
     from depthnormal.sfm.preflight import MissingDependencyError
 
+    keep_freed_memory()  # a step reuses the pages of the step before it (glibc; values unchanged)
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:
