@@ -6,7 +6,16 @@ import pytest
 import torch
 
 from depthnormal.losses import DepthNormalLoss
-from depthnormal.sfm import RECIPES, TrainConfig, acceleration, build_models, train, training_step
+from depthnormal.sfm import (
+    PAPER,
+    QUICK,
+    RECIPES,
+    TrainConfig,
+    acceleration,
+    build_models,
+    train,
+    training_step,
+)
 from depthnormal.sfm.acceleration import grad_scaler, make_adam, precision_context, resolve_precision
 from depthnormal.sfm.checkpoint import check_resumable
 
@@ -72,11 +81,16 @@ def run(tiny, folder, **changes):
     return train(tiny(folder, **changes), progress=False)
 
 
-def test_channels_last_and_foreach_adam_train_as_the_default_does(tiny, tmp_path):
+def test_channels_last_and_every_adam_train_as_the_default_does(tiny, tmp_path):
+    assert QUICK.adam == PAPER.adam == "fused"  # the default: the fastest, the same update
     reference = run(tiny, tmp_path / "reference")
-    fast = run(tiny, tmp_path / "fast", channels_last=True, adam="foreach")
-    assert fast.steps == reference.steps
-    assert fast.losses == pytest.approx(reference.losses, rel=1e-4)
+    for name, options in {
+        "fast": {"channels_last": True, "adam": "foreach"},
+        "loop": {"adam": "for-loop"},
+    }.items():
+        other = run(tiny, tmp_path / name, **options)
+        assert other.steps == reference.steps
+        assert other.losses == pytest.approx(reference.losses, rel=1e-4)
 
 
 @pytest.mark.parametrize("precision", ["bf16", "fp16"])

@@ -19,8 +19,9 @@ Each option leaves what a step computes unchanged up to floating-point rounding:
 * ``compile``: :meth:`torch.nn.Module.compile` of both networks (in place, so their
   ``state_dict`` keys do not change) and :func:`torch.compile` of the objective. The
   first steps of each stage pay the compilation.
-* ``adam``: ``"for-loop"`` (torch's default on the CPU), ``"foreach"`` (multi-tensor)
-  or ``"fused"`` (one kernel per parameter group) implementation of the same update.
+* ``adam``: ``"fused"`` (one kernel per parameter group; the default of
+  :class:`~depthnormal.sfm.TrainConfig`), ``"foreach"`` (multi-tensor) or ``"for-loop"``
+  (torch's own default on the CPU) implementation of the same update.
 """
 
 from __future__ import annotations

@@ -143,8 +143,9 @@ class TrainConfig:
         channels_last: the networks' weights and inputs in channels-last memory order.
         compile: compile the networks (:meth:`torch.nn.Module.compile`) and the
             objective (:func:`torch.compile`); the first steps of each stage compile.
-        adam: Adam's implementation: ``"for-loop"``, ``"foreach"`` or ``"fused"`` (the
-            same update).
+        adam: Adam's implementation: ``"fused"`` (the default: one kernel per
+            parameter group), ``"foreach"`` or ``"for-loop"``; the same update up to
+            rounding.
 
     :data:`~depthnormal.sfm.config_checks.DATA_FIELDS` names the data each data-specific field applies to
     (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
@@ -214,7 +215,7 @@ class TrainConfig:
     precision: Precision = "fp32"
     channels_last: bool = False
     compile: bool = False
-    adam: AdamImplementation = "for-loop"
+    adam: AdamImplementation = "fused"
 
     def __post_init__(self) -> None:
         if self.frame_strides is not None:  # JSON gives a list; a tuple keeps the configuration comparable
