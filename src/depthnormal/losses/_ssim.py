@@ -16,7 +16,8 @@ Kornia's map is the semantics we want, but it filters the five moments with five
 separable convolutions, and autograd keeps and differentiates every intermediate map.
 Here the five moments are stacked and filtered in one pass, separably: the window is
 the outer product of the taps :math:`(o, m, o)`, so :math:`\mathcal{G}` is a 3-tap
-filter along the width, then along the height, each on views shifted by one pixel.
+filter along the width, then along the height, each adding views shifted by one pixel
+in place (no padded copy).
 The backward is short in closed form: with :math:`S = \mathrm{SSIM}` and
 :math:`D = E F + \epsilon`,
 
@@ -28,9 +29,9 @@ The backward is short in closed form: with :math:`S = \mathrm{SSIM}` and
     \frac{\partial S}{\partial \mu_x} = \frac{2}{D}\big(\mu_y (B - A) - S \mu_x (F - E)\big)
 
 (and :math:`\mu_x \leftrightarrow \mu_y`), and the gradients of the moments return to the
-images through the adjoint filter :math:`\mathcal{G}^\top`: the same taps over a
-zero-padded map, with the reflected border pixels' shares folded back onto the pixels
-they mirror. Then :math:`\partial L / \partial x = \mathcal{G}^\top g_{\mu_x} +
+images through the adjoint filter :math:`\mathcal{G}^\top`: the same taps over
+shifted views without padding, with the reflected border pixels' shares added back to
+the pixels they mirror. Then :math:`\partial L / \partial x = \mathcal{G}^\top g_{\mu_x} +
 2x\,\mathcal{G}^\top g_{x^2} + y\,\mathcal{G}^\top g_{xy}`, where :math:`g_{x^2} =
 g_{y^2}` is filtered once. The backward is written in differentiable operations; when a
 graph of it is asked for (higher-order gradients) it recomputes the moments from the
@@ -66,20 +67,25 @@ def _filter_axis(x: Tensor, dim: int) -> Tensor:
     n = x.shape[dim]
     if n == 1:
         return x * (2.0 * _OUTER + _MIDDLE)
-    padded = torch.cat([x.narrow(dim, 1, 1), x, x.narrow(dim, n - 2, 1)], dim=dim)
-    out = padded.narrow(dim, 0, n) + padded.narrow(dim, 2, n)
-    return out.mul_(_OUTER).add_(x, alpha=_MIDDLE)
+    # Each neighbour added in place through a shifted view: no padded copy of the map.
+    out = x * _MIDDLE
+    out.narrow(dim, 1, n - 1).add_(x.narrow(dim, 0, n - 1), alpha=_OUTER)
+    out.narrow(dim, 0, n - 1).add_(x.narrow(dim, 1, n - 1), alpha=_OUTER)
+    # The reflected neighbours of the two border pixels: pixel 1 for pixel 0, n - 2 for n - 1.
+    out.narrow(dim, 0, 1).add_(x.narrow(dim, 1, 1), alpha=_OUTER)
+    out.narrow(dim, n - 1, 1).add_(x.narrow(dim, n - 2, 1), alpha=_OUTER)
+    return out
 
 
 def _adjoint_axis(g: Tensor, dim: int) -> Tensor:
-    """The adjoint of :func:`_filter_axis`: the taps over a zero-padded ``g``, mirrored shares folded back."""
+    """The adjoint of :func:`_filter_axis`: each pixel's gradient back to the pixels it was filtered from."""
     n = g.shape[dim]
     if n == 1:
         return g * (2.0 * _OUTER + _MIDDLE)
-    zero = torch.zeros_like(g.narrow(dim, 0, 1))
-    padded = torch.cat([zero, g, zero], dim=dim)
-    out = (padded.narrow(dim, 0, n) + padded.narrow(dim, 2, n)).mul_(_OUTER).add_(g, alpha=_MIDDLE)
-    # Padding copied pixel 1 to -1 and pixel n - 2 to n: their outer taps reach back there.
+    out = g * _MIDDLE
+    out.narrow(dim, 0, n - 1).add_(g.narrow(dim, 1, n - 1), alpha=_OUTER)
+    out.narrow(dim, 1, n - 1).add_(g.narrow(dim, 0, n - 1), alpha=_OUTER)
+    # Pixel 1 stood in for pixel -1 at pixel 0, pixel n - 2 for pixel n at pixel n - 1.
     out.narrow(dim, 1, 1).add_(g.narrow(dim, 0, 1), alpha=_OUTER)
     out.narrow(dim, n - 2, 1).add_(g.narrow(dim, n - 1, 1), alpha=_OUTER)
     return out
