@@ -62,41 +62,32 @@ def _gaussian_taps() -> tuple[float, float]:
 _OUTER, _MIDDLE = _gaussian_taps()
 
 
-def _filter_axis(x: Tensor, dim: int) -> Tensor:
-    """The 3-tap Gaussian along ``dim`` over a reflect-padded ``x`` (a singleton axis repeats its pixel)."""
+def _three_taps(x: Tensor, dim: int, *, adjoint: bool = False) -> Tensor:
+    """The 3-tap Gaussian along ``dim`` over a reflect-padded ``x``, or its adjoint.
+
+    A singleton axis repeats its pixel. Each neighbour is added in place through a
+    shifted view, with no padded copy of the map. At the borders, padding made pixel 1
+    the left neighbour of pixel 0 and pixel ``n - 2`` the right neighbour of pixel
+    ``n - 1``; the adjoint sends those shares back the other way.
+    """
     n = x.shape[dim]
     if n == 1:
         return x * (2.0 * _OUTER + _MIDDLE)
-    # Each neighbour added in place through a shifted view: no padded copy of the map.
     out = x * _MIDDLE
     out.narrow(dim, 1, n - 1).add_(x.narrow(dim, 0, n - 1), alpha=_OUTER)
     out.narrow(dim, 0, n - 1).add_(x.narrow(dim, 1, n - 1), alpha=_OUTER)
-    # The reflected neighbours of the two border pixels: pixel 1 for pixel 0, n - 2 for n - 1.
-    out.narrow(dim, 0, 1).add_(x.narrow(dim, 1, 1), alpha=_OUTER)
-    out.narrow(dim, n - 1, 1).add_(x.narrow(dim, n - 2, 1), alpha=_OUTER)
-    return out
-
-
-def _adjoint_axis(g: Tensor, dim: int) -> Tensor:
-    """The adjoint of :func:`_filter_axis`: each pixel's gradient back to the pixels it was filtered from."""
-    n = g.shape[dim]
-    if n == 1:
-        return g * (2.0 * _OUTER + _MIDDLE)
-    out = g * _MIDDLE
-    out.narrow(dim, 0, n - 1).add_(g.narrow(dim, 1, n - 1), alpha=_OUTER)
-    out.narrow(dim, 1, n - 1).add_(g.narrow(dim, 0, n - 1), alpha=_OUTER)
-    # Pixel 1 stood in for pixel -1 at pixel 0, pixel n - 2 for pixel n at pixel n - 1.
-    out.narrow(dim, 1, 1).add_(g.narrow(dim, 0, 1), alpha=_OUTER)
-    out.narrow(dim, n - 2, 1).add_(g.narrow(dim, n - 1, 1), alpha=_OUTER)
+    borders = ((1, 0), (n - 2, n - 1)) if adjoint else ((0, 1), (n - 1, n - 2))
+    for to, source in borders:
+        out.narrow(dim, to, 1).add_(x.narrow(dim, source, 1), alpha=_OUTER)
     return out
 
 
 def _gaussian(x: Tensor) -> Tensor:
-    return _filter_axis(_filter_axis(x, -1), -2)
+    return _three_taps(_three_taps(x, -1), -2)
 
 
 def _gaussian_adjoint(g: Tensor) -> Tensor:
-    return _adjoint_axis(_adjoint_axis(g, -2), -1)
+    return _three_taps(_three_taps(g, -2, adjoint=True), -1, adjoint=True)
 
 
 def _moments(x: Tensor, y: Tensor) -> Tensor:
