@@ -17,7 +17,9 @@ with its own copy of the same initial networks; turns of a few steps (one
 untimed, then ``--steps-per-turn`` timed, as in training, where a variant's steps
 follow each other) are interleaved over variants and objectives so that drift
 hits all alike. The table gives median
-times, each variant's ratio to today's eager float32 baseline step, the d-n
+times, each variant's ratio to the plain eager float32 baseline step (for-loop
+Adam, no speed option: the step before the options; the trainer's default is now
+the "fused Adam" variant), the d-n
 overhead (full / baseline within the variant) and, for compiled variants, the
 compilation time of the first steps (not in the medians).
 """
@@ -37,7 +39,7 @@ from depthnormal.sfm import RECIPES, build_models, count_parameters, training_st
 from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
 from depthnormal.synthetic import SyntheticSnippets
 
-#: name -> TrainConfig speed options; "eager fp32" is today's step, the reference.
+#: name -> TrainConfig speed options; "eager fp32" (for-loop Adam, no option) is the reference.
 VARIANTS: dict[str, dict[str, object]] = {
     "eager fp32": {},
     "channels_last": {"channels_last": True},
