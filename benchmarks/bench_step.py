@@ -6,6 +6,7 @@ Usage::
     python -m benchmarks.bench_step --height 64 --width 208 --net-width 0.25   # the quick recipe
     python -m benchmarks.bench_step --variants "eager fp32,bf16 autocast"    # a subset
     python -m benchmarks.bench_step --device cuda --batch 16
+    python -m benchmarks.bench_step --keep-freed-memory     # memory kept as the CLI keeps it
 
 One training step is what :func:`depthnormal.sfm.train` does per batch: both
 networks forward, the 4-scale objective, backward through everything, an Adam
@@ -37,6 +38,7 @@ from benchmarks.harness import machine, markdown_table, size_parser
 from depthnormal.losses import DepthNormalLoss
 from depthnormal.sfm import RECIPES, build_models, count_parameters, training_step
 from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
+from depthnormal.sfm.allocator import keep_freed_memory
 from depthnormal.synthetic import SyntheticSnippets
 
 #: name -> TrainConfig speed options; "eager fp32" (for-loop Adam, no option) is the reference.
@@ -127,11 +129,18 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default: cpu)")
     parser.add_argument(
+        "--keep-freed-memory",
+        action="store_true",
+        help="call depthnormal.sfm.allocator.keep_freed_memory() first, as the depthnormal command does",
+    )
+    parser.add_argument(
         "--variants",
         default=",".join(VARIANTS),
         help=f"comma-separated subset of: {', '.join(VARIANTS)} (default: all)",
     )
     args = parser.parse_args(argv)
+    if args.keep_freed_memory and not keep_freed_memory():
+        parser.error("--keep-freed-memory needs Linux with glibc")
     device = torch.device(args.device)
     names = [name.strip() for name in args.variants.split(",") if name.strip()]
     unknown = [name for name in names if name not in VARIANTS]

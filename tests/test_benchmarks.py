@@ -130,3 +130,16 @@ def test_depth_relief_separates_shape_from_relief() -> None:
     assert flat["relief"] == 0.0
     assert swapped["best_gain"] == pytest.approx(flat["abs_rel"], abs=1e-6)
     assert flat["best_gain"] == pytest.approx(flat["abs_rel"], abs=1e-6)
+
+
+def test_bench_step_keeps_freed_memory_when_asked(monkeypatch, capsys) -> None:
+    calls: list[bool] = []
+    monkeypatch.setattr(bench_step, "keep_freed_memory", lambda: calls.append(True) or True)
+    bench_step.main([*TINY["bench_step"], "--variants", "eager fp32", "--keep-freed-memory"])
+    assert calls == [True]
+    header, rows = _table(capsys.readouterr().out)
+    assert header[0] == "variant"
+    assert [row[0] for row in rows] == ["eager fp32"]
+    monkeypatch.setattr(bench_step, "keep_freed_memory", lambda: False)  # not glibc: refused, not ignored
+    with pytest.raises(SystemExit):
+        bench_step.main([*TINY["bench_step"], "--keep-freed-memory"])
