@@ -38,17 +38,14 @@ def _worker(args: argparse.Namespace) -> None:
 
         if not keep_freed_memory():
             raise SystemExit("keep_freed_memory() is not supported here (needs Linux with glibc)")
-    from benchmarks.bench_step import Variant
+    from benchmarks.bench_step import Variant, snippet_batch
     from depthnormal.sfm import RECIPES
-    from depthnormal.synthetic import SyntheticSnippets
 
     config = dataclasses.replace(
         RECIPES[args.recipe], height=args.height, width=args.width, net_width=args.net_width
     )
-    data = SyntheticSnippets(1, args.batch + 2, 3, args.height, args.width)
-    items = [data[i] for i in range(args.batch)]
-    batch = {k: torch.stack([it[k] for it in items]) for k in ("target", "sources", "intrinsics")}
-    variant = Variant(config, {}, batch, torch.device("cpu"))
+    cpu = torch.device("cpu")
+    variant = Variant(config, {}, snippet_batch(args.batch, args.height, args.width, cpu), cpu)
     for stage in (1, 2, 1, 2):
         variant.step(stage)
     result = {}

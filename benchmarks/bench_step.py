@@ -109,6 +109,13 @@ class Variant:
         return time.perf_counter() - start
 
 
+def snippet_batch(batch_size: int, height: int, width: int, device: torch.device) -> dict[str, torch.Tensor]:
+    """The one batch every variant steps on: the first snippets of a synthetic street sequence."""
+    data = SyntheticSnippets(1, batch_size + 2, 3, height, width)
+    items = [data[i] for i in range(batch_size)]
+    return {k: torch.stack([it[k] for it in items]).to(device) for k in ("target", "sources", "intrinsics")}
+
+
 def _synchronize(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)
@@ -156,9 +163,7 @@ def main(argv: list[str] | None = None) -> None:
         net_width=args.net_width,
         batch_size=args.batch,
     )
-    data = SyntheticSnippets(1, args.batch + 2, 3, args.height, args.width)
-    items = [data[i] for i in range(args.batch)]
-    batch = {k: torch.stack([it[k] for it in items]).to(device) for k in ("target", "sources", "intrinsics")}
+    batch = snippet_batch(args.batch, args.height, args.width, device)
     variants = {name: Variant(config, VARIANTS[name], batch, device) for name in names}
     compile_seconds: dict[str, float] = {}
     for name, variant in variants.items():  # warm-up; compiled variants compile here
