@@ -12,8 +12,10 @@ fi
 # shellcheck disable=SC1091
 . .venv/bin/activate
 python -m pip install --quiet --upgrade pip
-# Reuse an installed torch; otherwise the CPU build on this machine's disk.
-python -c "import torch" 2>/dev/null || python -m pip install --quiet "torch==2.13.0"
+# Reuse an installed torch; otherwise the CPU build on this machine's disk. --no-compile:
+# byte-compiling all of torch's modules at install time costs more than compiling the few
+# that the two commands below import.
+python -c "import torch" 2>/dev/null || python -m pip install --quiet --no-compile "torch==2.13.0"
 python -m pip install --quiet -e ".[sfm]"
 
 out="${1:-runs/main}"
