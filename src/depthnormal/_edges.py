@@ -30,7 +30,8 @@ def color_difference(a: Tensor, b: Tensor) -> Tensor:
 def edge_weight(difference: Tensor, alpha: float, *, max_exponent: float = math.inf) -> Tensor:
     """``exp(-alpha * difference)``, the exponent capped at ``max_exponent``."""
     with torch.no_grad():
-        exponent = alpha * difference
+        # -(alpha d) is (-alpha) d exactly; the one new tensor is then updated in place.
+        exponent = difference * -alpha
         if max_exponent < math.inf:
-            exponent = exponent.clamp(max=max_exponent)
-        return torch.exp(-exponent)
+            exponent.clamp_(min=-max_exponent)
+        return exponent.exp_()

@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from depthnormal.geometry._candidates import _average, candidate_average, candidate_ratios
+from depthnormal.geometry._stencil import shift
 from depthnormal.geometry.normal_to_depth import NEIGHBOR_OFFSETS
 
 
@@ -32,7 +33,7 @@ def test_vector_jacobian_product_is_autograds(neighbors, dilation):
     ratios, _ = candidate_ratios(*leaves[1:], offsets, dilation, 1e-3)
     plain = _average(leaves[0], ratios, tuple(weights), offsets, dilation)  # autograd's own backward
     reference = torch.autograd.grad((plain * upstream).sum(), leaves)
-    refined = candidate_average(*leaves, weights, offsets, dilation, ratios)
+    refined = candidate_average(*leaves, weights, offsets, dilation, ratios, 1e-3)
     assert torch.equal(refined, plain)
     got = torch.autograd.grad((refined * upstream).sum(), leaves)
     for a, b in zip(got, reference, strict=True):
@@ -49,10 +50,30 @@ def test_a_near_parallel_ray_with_zero_weight_gets_no_gradient_and_no_nan():
     for (du, dv), w in zip(offsets, weights, strict=True):
         w[0, 0, 2 - dv, 2 - du] = 0.0  # its candidates are not used
     ratios, _ = candidate_ratios(*leaves[1:], offsets, 1, 1e-3)
-    refined = candidate_average(*leaves, weights, offsets, 1, ratios)
+    refined = candidate_average(*leaves, weights, offsets, 1, ratios, 1e-3)
     grads = torch.autograd.grad(refined.sum(), leaves)
     assert all(bool(torch.isfinite(x).all()) for x in grads)
     assert grads[3][0, 0, 2, 2] == 0.0
+
+
+def test_a_zero_denominator_with_eps_zero_gets_no_gradient_and_no_nan():
+    # eps = 0 admits every nonzero denominator; one that is exactly 0 must still be
+    # dropped without a division by zero in the backward.
+    offsets = NEIGHBOR_OFFSETS[4]
+    leaves, g = inputs(3, (1, 1, 5, 5))
+    with torch.no_grad():
+        leaves[1][0, 0, 2, 2] = 0.25  # slope_x
+        leaves[3][0, 0, 2, 2] = 0.25  # facing: D_o = F - s_x = 0 for o = (1, 0)
+    ratios, usable = candidate_ratios(*leaves[1:], offsets, 1, 0.0)
+    assert not usable[offsets.index((1, 0))][0, 0, 2, 2]
+    # A candidate's weight at its target j = i - o, zero where it is not usable at i.
+    weights = [
+        torch.rand(1, 1, 5, 5, generator=g, dtype=torch.float64) * shift(m.double(), o, 1)
+        for o, m in zip(offsets, usable, strict=True)
+    ]
+    refined = candidate_average(*leaves, weights, offsets, 1, ratios, 0.0)
+    grads = torch.autograd.grad(refined.sum(), leaves)
+    assert all(bool(torch.isfinite(x).all()) for x in grads)
 
 
 def test_second_order_gradients():
@@ -62,7 +83,7 @@ def test_second_order_gradients():
 
     def squared(*x):
         ratios, _ = candidate_ratios(*x[1:], offsets, 1, 1e-3)
-        return (candidate_average(*x, weights, offsets, 1, ratios) ** 2).sum()
+        return (candidate_average(*x, weights, offsets, 1, ratios, 1e-3) ** 2).sum()
 
     assert torch.autograd.gradgradcheck(squared, tuple(leaves))
 

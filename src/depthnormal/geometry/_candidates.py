@@ -24,7 +24,12 @@ the backward. Their vector-Jacobian product is short: with the incoming gradient
     \frac{\partial L}{\partial s_x} = \sum_o t_o F a, \qquad
     \frac{\partial L}{\partial s_y} = \sum_o t_o F b,
 
-with :math:`t_o = h_o D / D_o^2`. :math:`h_o` vanishes wherever the candidate is not
+with :math:`t_o = h_o D / D_o^2`. Since :math:`a` and :math:`b` are constants of each
+offset, the sums factor: with :math:`q_o = h_o / D_o`, :math:`\partial L / \partial D
+\mathrel{+}= F \sum_o q_o`, and with :math:`T_a = D \sum_o a\,q_o / D_o` (:math:`T_b`
+alike), :math:`\partial L / \partial s_x = F T_a`, :math:`\partial L / \partial s_y =
+F T_b` and :math:`\partial L / \partial F = -(T_a s_x + T_b s_y)`: a handful of passes
+per offset instead of a dozen. :math:`h_o` vanishes wherever the candidate is not
 used (its weight at the target is 0), in particular wherever :math:`|D_o| \le
 \epsilon`, so the backward never divides by a small :math:`D_o`. It keeps the inputs
 and the weights, recomputes the ratios, and is written in differentiable operations,
@@ -38,9 +43,19 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from depthnormal.geometry._stencil import Offset, shift
+from depthnormal.geometry._stencil import Offset, accumulate, shift
 
 __all__: list[str] = []
+
+
+def _denominator(slope_x: Tensor, slope_y: Tensor, facing: Tensor, a: int, b: int) -> Tensor:
+    """``F - a s_x - b s_y``; a zero coefficient costs no pass over the maps."""
+    denominator = facing
+    if a:
+        denominator = torch.add(denominator, slope_x, alpha=-a)
+    if b:
+        denominator = torch.add(denominator, slope_y, alpha=-b)
+    return denominator
 
 
 def candidate_ratios(
@@ -49,9 +64,9 @@ def candidate_ratios(
     """Per offset, ``F / D_o`` (``F`` where ``|D_o| <= eps``) and whether ``|D_o| > eps``."""
     ratios, usable = [], []
     for du, dv in offsets:
-        denominator = facing - (du * s) * slope_x - (dv * s) * slope_y
+        denominator = _denominator(slope_x, slope_y, facing, du * s, dv * s)
         usable.append(denominator.abs() > eps)
-        ratios.append(facing / torch.where(usable[-1], denominator, torch.ones_like(denominator)))
+        ratios.append(facing / torch.where(usable[-1], denominator, 1.0))
     return ratios, usable
 
 
@@ -67,12 +82,12 @@ def weight_total(weights: list[Tensor] | tuple[Tensor, ...]) -> tuple[Tensor, Te
 def _average(
     d: Tensor, ratios: list[Tensor], weights: tuple[Tensor, ...], offsets: tuple[Offset, ...], s: int
 ) -> Tensor:
-    terms = [w * shift(d * ratio, o, s) for o, w, ratio in zip(offsets, weights, ratios, strict=True)]
-    numerator = terms[0]
-    for term in terms[1:]:
-        numerator = numerator + term
+    numerator = None
+    for o, w, ratio in zip(offsets, weights, ratios, strict=True):
+        candidate = shift(d * ratio, o, s)
+        numerator = w * candidate if numerator is None else torch.addcmul(numerator, w, candidate)
     has_candidate, total = weight_total(weights)
-    return torch.where(has_candidate, numerator / total, d)
+    return torch.where(has_candidate, numerator / total, d)  # type: ignore[operator]
 
 
 class _CandidateAverage(torch.autograd.Function):
@@ -81,6 +96,7 @@ class _CandidateAverage(torch.autograd.Function):
         ctx: Any,
         offsets: tuple[Offset, ...],
         dilation: int,
+        eps: float,
         ratios: list[Tensor],
         d: Tensor,
         slope_x: Tensor,
@@ -88,7 +104,7 @@ class _CandidateAverage(torch.autograd.Function):
         facing: Tensor,
         *weights: Tensor,
     ) -> Tensor:
-        ctx.offsets, ctx.dilation = offsets, dilation
+        ctx.offsets, ctx.dilation, ctx.eps = offsets, dilation, eps
         ctx.save_for_backward(d, slope_x, slope_y, facing, *weights)
         return _average(d, ratios, weights, offsets, dilation)
 
@@ -96,24 +112,34 @@ class _CandidateAverage(torch.autograd.Function):
     def backward(ctx: Any, grad: Tensor) -> tuple[Tensor | None, ...]:
         d, slope_x, slope_y, facing, *weights = ctx.saved_tensors
         s = ctx.dilation
+        floor = max(ctx.eps, torch.finfo(d.dtype).tiny)
         has_candidate, total = weight_total(weights)
         per_weight = torch.where(has_candidate, grad / total, 0.0)
-        grad_d = torch.where(has_candidate, 0.0, grad)
-        grad_facing = grad_slope_x = grad_slope_y = None
+        # With q_o = h_o / D_o and r_o = q_o / D_o, the sums over o factor:
+        # dL/dD += F sum q_o, t_o = D r_o, so sum t_o a = D T_a and sum t_o b = D T_b.
+        q_sum = t_a = t_b = None
         for (du, dv), w in zip(ctx.offsets, weights, strict=True):
             a, b = du * s, dv * s
             back = shift(w * per_weight, (-du, -dv), s)  # h_o at the source pixel
-            tilt = a * slope_x + b * slope_y
-            # Where back is 0 the ratio is not needed; elsewhere |D_o| > eps held in the forward.
-            inverse = 1.0 / torch.where(back != 0, facing - tilt, 1.0)
-            ratio = facing * inverse
-            grad_d = grad_d + back * ratio
-            t = back * d * inverse * inverse
-            gf, gx, gy = -t * tilt, t * facing * a, t * facing * b
-            grad_facing = gf if grad_facing is None else grad_facing + gf
-            grad_slope_x = gx if grad_slope_x is None else grad_slope_x + gx
-            grad_slope_y = gy if grad_slope_y is None else grad_slope_y + gy
-        return (None, None, None, grad_d, grad_slope_x, grad_slope_y, grad_facing, *([None] * len(weights)))
+            # Where back is not 0, |D_o| > eps held in the forward, so the clamp keeps D_o
+            # as it was; elsewhere it only keeps 1 / D_o finite (and back * (1 / D_o) = 0).
+            # Cheaper than selecting on back != 0: a comparison and a select cost about
+            # three arithmetic passes each.
+            denominator = _denominator(slope_x, slope_y, facing, a, b)
+            inverse = torch.reciprocal(torch.copysign(denominator.abs().clamp(min=floor), denominator))
+            q = back * inverse
+            q_sum = accumulate(q_sum, q)
+            r = q * inverse
+            t_a = accumulate(t_a, r, a)
+            t_b = accumulate(t_b, r, b)
+        grad_d = torch.where(has_candidate, 0.0, grad) + facing * q_sum
+        zero = torch.zeros_like(d)
+        t_a = zero if t_a is None else t_a * d
+        t_b = zero if t_b is None else t_b * d
+        grad_facing = -(t_a * slope_x + t_b * slope_y)
+        grad_slope_x, grad_slope_y = t_a * facing, t_b * facing
+        options: tuple[None, ...] = (None, None, None, None)  # offsets, dilation, eps, ratios
+        return (*options, grad_d, grad_slope_x, grad_slope_y, grad_facing, *([None] * len(weights)))
 
 
 def candidate_average(
@@ -125,17 +151,18 @@ def candidate_average(
     offsets: tuple[Offset, ...],
     dilation: int,
     ratios: list[Tensor],
+    eps: float,
 ) -> Tensor:
     """The refined depth ``(B, 1, H, W)``; gradients flow to ``d``, the slopes and ``facing``.
 
     ``weights`` (one per offset, at the target pixel, zero for unusable candidates)
     are constants; ``ratios`` are :func:`candidate_ratios` of the slopes and ``facing``, as
-    the caller computed them to find the usable candidates (the backward recomputes
-    what it needs).
+    the caller computed them to find the usable candidates with ``eps`` (the backward
+    recomputes what it needs).
     """
     detached = (w.detach() for w in weights)
     ratios = [r.detach() for r in ratios]
     refined: Tensor = _CandidateAverage.apply(
-        offsets, dilation, ratios, d, slope_x, slope_y, facing, *detached
+        offsets, dilation, eps, ratios, d, slope_x, slope_y, facing, *detached
     )
     return refined

@@ -38,25 +38,19 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from depthnormal.geometry._stencil import Offset, shift
+from depthnormal.geometry._stencil import Offset, accumulate, shift
 
 __all__: list[str] = []
 
 Pair = tuple[Offset, Offset]
 
 
-def _combine(a: Tensor, ca: int, b: Tensor, cb: int) -> Tensor | None:
-    """``ca * a + cb * b`` for small integer coefficients, skipping zero terms."""
-    terms = [t * c if c not in (1, -1) else (t if c == 1 else -t) for t, c in ((a, ca), (b, cb)) if c]
-    if not terms:
-        return None
-    return terms[0] if len(terms) == 1 else terms[0] + terms[1]
-
-
-def _accumulate(total: Tensor | None, term: Tensor | None) -> Tensor | None:
-    if term is None:
-        return total
-    return term if total is None else total + term
+def _add_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: int) -> Tensor:
+    """``total + coefficient * x * y`` (``None``: no terms yet)."""
+    if total is None:
+        product = x * y
+        return product if coefficient == 1 else product * coefficient
+    return torch.addcmul(total, x, y, value=coefficient)
 
 
 def _forward_sums(d: Tensor, weights: tuple[Tensor, ...], pairs: tuple[Pair, ...], s: int) -> list[Tensor]:
@@ -72,11 +66,12 @@ def _forward_sums(d: Tensor, weights: tuple[Tensor, ...], pairs: tuple[Pair, ...
     for (o0, o1), w in zip(pairs, weights, strict=True):
         (du0, dv0), (du1, dv1) = o0, o1
         d0, d1 = neighbor[o0], neighbor[o1]
-        a = w * step[o0] * d1
-        b = w * d0 * step[o1]
-        p_sum = _accumulate(p_sum, _combine(a, dv1 * s, b, -dv0 * s))
-        q_sum = _accumulate(q_sum, _combine(a, du1 * s, b, -du0 * s))
-        s_sum = _accumulate(s_sum, (w * d0 * d1) * ((du0 * dv1 - dv0 * du1) * s * s))
+        w_d0 = w * d0
+        a = (w * step[o0]) * d1
+        b = w_d0 * step[o1]
+        p_sum = accumulate(accumulate(p_sum, a, dv1 * s), b, -dv0 * s)
+        q_sum = accumulate(accumulate(q_sum, a, du1 * s), b, -du0 * s)
+        s_sum = accumulate(s_sum, w_d0 * d1, (du0 * dv1 - dv0 * du1) * s * s)
     if p_sum is None or q_sum is None or s_sum is None:  # pragma: no cover - pair tables
         raise RuntimeError("internal error: a pair table without x, y or area terms")
     return [p_sum, q_sum, s_sum]
@@ -101,27 +96,41 @@ def _backward_sums(
         for pair in pairs
         for du, dv in pair
     }
+    # s (dv g_P + du g_Q) for an offset (du, dv) of a pair, as a map times an integer:
+    # the 8 offsets need only g_P, g_Q and, for the diagonals, their sum and difference.
+    combined: dict[str, Tensor] = {}
+
+    def along(du: int, dv: int) -> tuple[Tensor, int]:
+        if du == 0:
+            return g_p, dv * s
+        if dv == 0:
+            return g_q, du * s
+        key = "sum" if du == dv else "difference"
+        if key not in combined:
+            combined[key] = g_p + g_q if du == dv else g_p - g_q
+        return combined[key], dv * s
+
     at_neighbor: dict[Offset, Tensor | None] = {}
-    direct: Tensor | None = None
+    direct: Tensor | None = None  # the pixel's own term, dL/dD|direct
     for (o0, o1), w in zip(pairs, weights, strict=True):
         (du0, dv0), (du1, dv1) = o0, o1
         d0, d1 = neighbor[o0], neighbor[o1]
-        c_a = _combine(g_p, dv1 * s, g_q, du1 * s)
-        c_b = _combine(g_p, -dv0 * s, g_q, -du0 * s)
-        c_s = g_s * ((du0 * dv1 - dv0 * du1) * s * s)
-        t = w * _accumulate(_accumulate(c_s, c_a), c_b)  # type: ignore[operator]
-        g0, g1 = t * d1, t * d0
-        if c_b is not None:
-            wc_b = w * c_b
-            g0 = g0 - wc_b * d
-            direct = _accumulate(direct, wc_b * d0)
-        if c_a is not None:
-            wc_a = w * c_a
-            g1 = g1 - wc_a * d
-            direct = _accumulate(direct, wc_a * d1)
-        at_neighbor[o0] = _accumulate(at_neighbor.get(o0), g0)
-        at_neighbor[o1] = _accumulate(at_neighbor.get(o1), g1)
-    grad = -direct if direct is not None else torch.zeros_like(d)
+        # c_a = k_a m_a and c_b = k_b m_b
+        m_a, k_a = along(du1, dv1)
+        m_b, k_b = along(du0, dv0)
+        k_b = -k_b
+        inner = g_s * ((du0 * dv1 - dv0 * du1) * s * s)
+        inner = torch.add(torch.add(inner, m_a, alpha=k_a), m_b, alpha=k_b)
+        t = w * inner
+        w_a, w_b = w * m_a, w * m_b  # w c_a = k_a w_a, w c_b = k_b w_b
+        g0 = torch.addcmul(t * d1, w_b, d, value=-k_b)
+        g1 = torch.addcmul(t * d0, w_a, d, value=-k_a)
+        direct = _add_product(_add_product(direct, w_a, d1, -k_a), w_b, d0, -k_b)
+        at_neighbor[o0] = accumulate(at_neighbor.get(o0), g0)
+        at_neighbor[o1] = accumulate(at_neighbor.get(o1), g1)
+    if direct is None:  # pragma: no cover - pair tables
+        raise RuntimeError("internal error: an empty pair table")
+    grad = direct
     for (du, dv), g in at_neighbor.items():
         grad = grad + shift(g, (-du, -dv), s)  # type: ignore[arg-type]
     return grad

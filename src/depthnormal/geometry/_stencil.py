@@ -51,6 +51,19 @@ def shift(x: Tensor, offset: Offset, scale: int = 1) -> Tensor:
     return F.pad(x, (-du, du, -dv, dv))
 
 
+def accumulate(total: Tensor | None, term: Tensor, coefficient: int = 1) -> Tensor | None:
+    """``total + coefficient * term`` in one pass (``None``: no terms yet; 0: no term).
+
+    For the small integer coefficients of the stencils, ``torch.add(..., alpha=c)``
+    fuses the scaling into the sum, one pass over the maps instead of two or three.
+    """
+    if coefficient == 0:
+        return total
+    if total is None:
+        return term if coefficient == 1 else term * coefficient
+    return torch.add(total, term, alpha=coefficient)
+
+
 def inside(height: int, width: int, offset: Offset, device: torch.device, scale: int = 1) -> Tensor:
     """Bool ``(1, 1, H, W)``: whether pixel ``(u, v) + offset * scale`` lies inside the image."""
     du, dv = offset[0] * scale, offset[1] * scale

@@ -288,7 +288,7 @@ def normal_to_depth(
         weights = uniform_weights(candidate_valid, dtype)
     # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
     # backward that keeps the weights only (see _candidates).
-    refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios)
+    refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios, eps)
     normalized = None
     if return_weights:
         normalized = (torch.cat(weights, dim=1) / weight_total(weights)[1]).to(depth.dtype)
