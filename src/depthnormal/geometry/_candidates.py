@@ -43,19 +43,14 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from depthnormal.geometry._stencil import Offset, accumulate, shift
+from depthnormal.geometry._stencil import Offset, accumulate, accumulate_product, shift
 
 __all__: list[str] = []
 
 
 def _denominator(slope_x: Tensor, slope_y: Tensor, facing: Tensor, a: int, b: int) -> Tensor:
     """``F - a s_x - b s_y``; a zero coefficient costs no pass over the maps."""
-    denominator = facing
-    if a:
-        denominator = torch.add(denominator, slope_x, alpha=-a)
-    if b:
-        denominator = torch.add(denominator, slope_y, alpha=-b)
-    return denominator
+    return accumulate(accumulate(facing, slope_x, -a), slope_y, -b)
 
 
 def candidate_ratios(
@@ -82,12 +77,13 @@ def weight_total(weights: list[Tensor] | tuple[Tensor, ...]) -> tuple[Tensor, Te
 def _average(
     d: Tensor, ratios: list[Tensor], weights: tuple[Tensor, ...], offsets: tuple[Offset, ...], s: int
 ) -> Tensor:
-    numerator = None
+    numerator: Tensor | None = None
     for o, w, ratio in zip(offsets, weights, ratios, strict=True):
-        candidate = shift(d * ratio, o, s)
-        numerator = w * candidate if numerator is None else torch.addcmul(numerator, w, candidate)
+        numerator = accumulate_product(numerator, w, shift(d * ratio, o, s))
+    if numerator is None:  # pragma: no cover - offset tables
+        raise RuntimeError("internal error: an empty offset table")
     has_candidate, total = weight_total(weights)
-    return torch.where(has_candidate, numerator / total, d)  # type: ignore[operator]
+    return torch.where(has_candidate, numerator / total, d)
 
 
 class _CandidateAverage(torch.autograd.Function):
@@ -132,10 +128,10 @@ class _CandidateAverage(torch.autograd.Function):
             r = q * inverse
             t_a = accumulate(t_a, r, a)
             t_b = accumulate(t_b, r, b)
+        if q_sum is None or t_a is None or t_b is None:  # pragma: no cover - offset tables
+            raise RuntimeError("internal error: an offset table without x or y steps")
         grad_d = torch.where(has_candidate, 0.0, grad) + facing * q_sum
-        zero = torch.zeros_like(d)
-        t_a = zero if t_a is None else t_a * d
-        t_b = zero if t_b is None else t_b * d
+        t_a, t_b = t_a * d, t_b * d
         grad_facing = -(t_a * slope_x + t_b * slope_y)
         grad_slope_x, grad_slope_y = t_a * facing, t_b * facing
         options: tuple[None, ...] = (None, None, None, None)  # offsets, dilation, eps, ratios

@@ -38,19 +38,11 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from depthnormal.geometry._stencil import Offset, accumulate, shift
+from depthnormal.geometry._stencil import Offset, accumulate, accumulate_product, shift
 
 __all__: list[str] = []
 
 Pair = tuple[Offset, Offset]
-
-
-def _add_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: int) -> Tensor:
-    """``total + coefficient * x * y`` (``None``: no terms yet)."""
-    if total is None:
-        product = x * y
-        return product if coefficient == 1 else product * coefficient
-    return torch.addcmul(total, x, y, value=coefficient)
 
 
 def _forward_sums(d: Tensor, weights: tuple[Tensor, ...], pairs: tuple[Pair, ...], s: int) -> list[Tensor]:
@@ -125,7 +117,7 @@ def _backward_sums(
         w_a, w_b = w * m_a, w * m_b  # w c_a = k_a w_a, w c_b = k_b w_b
         g0 = torch.addcmul(t * d1, w_b, d, value=-k_b)
         g1 = torch.addcmul(t * d0, w_a, d, value=-k_a)
-        direct = _add_product(_add_product(direct, w_a, d1, -k_a), w_b, d0, -k_b)
+        direct = accumulate_product(accumulate_product(direct, w_a, d1, -k_a), w_b, d0, -k_b)
         at_neighbor[o0] = accumulate(at_neighbor.get(o0), g0)
         at_neighbor[o1] = accumulate(at_neighbor.get(o1), g1)
     if direct is None:  # pragma: no cover - pair tables

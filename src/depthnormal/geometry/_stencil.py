@@ -6,6 +6,8 @@ along rows (y, down positive), matching the OpenCV camera frame.
 
 from __future__ import annotations
 
+from typing import overload
+
 import torch
 import torch.nn.functional as F
 from torch import Tensor
@@ -51,6 +53,14 @@ def shift(x: Tensor, offset: Offset, scale: int = 1) -> Tensor:
     return F.pad(x, (-du, du, -dv, dv))
 
 
+@overload
+def accumulate(total: Tensor, term: Tensor, coefficient: int = 1) -> Tensor: ...
+
+
+@overload
+def accumulate(total: None, term: Tensor, coefficient: int = 1) -> Tensor | None: ...
+
+
 def accumulate(total: Tensor | None, term: Tensor, coefficient: int = 1) -> Tensor | None:
     """``total + coefficient * term`` in one pass (``None``: no terms yet; 0: no term).
 
@@ -62,6 +72,14 @@ def accumulate(total: Tensor | None, term: Tensor, coefficient: int = 1) -> Tens
     if total is None:
         return term if coefficient == 1 else term * coefficient
     return torch.add(total, term, alpha=coefficient)
+
+
+def accumulate_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: int = 1) -> Tensor:
+    """``total + coefficient * x * y``, one pass (``addcmul``) once there is a total."""
+    if total is None:
+        product = x * y
+        return product if coefficient == 1 else product * coefficient
+    return torch.addcmul(total, x, y, value=coefficient)
 
 
 def inside(height: int, width: int, offset: Offset, device: torch.device, scale: int = 1) -> Tensor:
