@@ -24,7 +24,7 @@ __all__: list[str] = []
 def color_difference(a: Tensor, b: Tensor) -> Tensor:
     """``mean_c |a - b|`` over the channel dimension 1, kept as a size-1 dimension."""
     with torch.no_grad():
-        return (a - b).abs().mean(dim=1, keepdim=True)
+        return (a - b).abs_().mean(dim=1, keepdim=True)
 
 
 def edge_weight(difference: Tensor, alpha: float, *, max_exponent: float = math.inf) -> Tensor:

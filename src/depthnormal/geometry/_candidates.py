@@ -43,7 +43,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from depthnormal.geometry._stencil import Offset, accumulate, accumulate_product, shift
+from depthnormal.geometry._stencil import Offset, accumulate, accumulate_product, indicator, shift
 
 __all__: list[str] = []
 
@@ -56,22 +56,27 @@ def _denominator(slope_x: Tensor, slope_y: Tensor, facing: Tensor, a: int, b: in
 def candidate_ratios(
     slope_x: Tensor, slope_y: Tensor, facing: Tensor, offsets: tuple[Offset, ...], s: int, eps: float
 ) -> tuple[list[Tensor], list[Tensor]]:
-    """Per offset, ``F / D_o`` (``F`` where ``|D_o| <= eps``) and whether ``|D_o| > eps``."""
+    """Per offset, ``F / D_o`` and whether ``|D_o| > eps`` (0/1 in the dtype of the maps).
+
+    Where ``|D_o| <= eps`` the ratio is ``F / (D_o + 2 eps + 1)``: finite, never used.
+    """
     ratios, usable = [], []
     for du, dv in offsets:
         denominator = _denominator(slope_x, slope_y, facing, du * s, dv * s)
-        usable.append(denominator.abs() > eps)
-        ratios.append(facing / torch.where(usable[-1], denominator, 1.0))
+        usable.append(indicator(torch.gt, denominator.abs(), eps))
+        # |D_o + 2 eps + 1| >= eps + 1 where |D_o| <= eps; D_o itself where it is usable.
+        ratios.append(facing / torch.add(denominator, 1.0 - usable[-1], alpha=2.0 * eps + 1.0))
     return ratios, usable
 
 
 def weight_total(weights: list[Tensor] | tuple[Tensor, ...]) -> tuple[Tensor, Tensor]:
-    """Whether a pixel has a candidate, and its total weight (1 where it has none)."""
+    """Whether a pixel has no candidate (0/1), and its total weight (1 where it has none)."""
     total = weights[0]
     for w in weights[1:]:
         total = total + w
-    has_candidate = total > 0
-    return has_candidate, torch.where(has_candidate, total, 1.0)
+    # The weights are >= 0: no candidate is a total of 0.
+    no_candidate = indicator(torch.le, total, 0.0)
+    return no_candidate, total + no_candidate
 
 
 def _average(
@@ -82,8 +87,9 @@ def _average(
         numerator = accumulate_product(numerator, w, shift(d * ratio, o, s))
     if numerator is None:  # pragma: no cover - offset tables
         raise RuntimeError("internal error: an empty offset table")
-    has_candidate, total = weight_total(weights)
-    return torch.where(has_candidate, numerator / total, d)
+    no_candidate, total = weight_total(weights)
+    # Without candidates the numerator is 0 and the total 1: the input depth is all that is left.
+    return torch.addcmul(numerator / total, no_candidate, d)
 
 
 class _CandidateAverage(torch.autograd.Function):
@@ -109,8 +115,9 @@ class _CandidateAverage(torch.autograd.Function):
         d, slope_x, slope_y, facing, *weights = ctx.saved_tensors
         s = ctx.dilation
         floor = max(ctx.eps, torch.finfo(d.dtype).tiny)
-        has_candidate, total = weight_total(weights)
-        per_weight = torch.where(has_candidate, grad / total, 0.0)
+        no_candidate, total = weight_total(weights)
+        # Where a pixel has no candidate its weights are 0, so this is never used there.
+        per_weight = grad / total
         # With q_o = h_o / D_o and r_o = q_o / D_o, the sums over o factor:
         # dL/dD += F sum q_o, t_o = D r_o, so sum t_o a = D T_a and sum t_o b = D T_b.
         q_sum = t_a = t_b = None
@@ -130,7 +137,7 @@ class _CandidateAverage(torch.autograd.Function):
             t_b = accumulate(t_b, r, b)
         if q_sum is None or t_a is None or t_b is None:  # pragma: no cover - offset tables
             raise RuntimeError("internal error: an offset table without x or y steps")
-        grad_d = torch.where(has_candidate, 0.0, grad) + facing * q_sum
+        grad_d = torch.addcmul(facing * q_sum, no_candidate, grad)
         t_a, t_b = t_a * d, t_b * d
         grad_facing = -(t_a * slope_x + t_b * slope_y)
         grad_slope_x, grad_slope_y = t_a * facing, t_b * facing

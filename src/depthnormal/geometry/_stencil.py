@@ -6,6 +6,7 @@ along rows (y, down positive), matching the OpenCV camera frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import overload
 
 import torch
@@ -82,14 +83,28 @@ def accumulate_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: 
     return torch.addcmul(total, x, y, value=coefficient)
 
 
-def inside(height: int, width: int, offset: Offset, device: torch.device, scale: int = 1) -> Tensor:
-    """Bool ``(1, 1, H, W)``: whether pixel ``(u, v) + offset * scale`` lies inside the image."""
+def inside(
+    height: int, width: int, offset: Offset, dtype: torch.dtype, device: torch.device, scale: int = 1
+) -> Tensor:
+    """``(1, 1, H, W)`` in ``dtype``: 1 where pixel ``(u, v) + offset * scale`` is in the image, else 0."""
     du, dv = offset[0] * scale, offset[1] * scale
     u = torch.arange(width, device=device)
     v = torch.arange(height, device=device)
-    cols = (u + du >= 0) & (u + du < width)
-    rows = (v + dv >= 0) & (v + dv < height)
-    return rows.view(1, 1, height, 1) & cols.view(1, 1, 1, width)
+    cols = ((u + du >= 0) & (u + du < width)).to(dtype)
+    rows = ((v + dv >= 0) & (v + dv < height)).to(dtype)
+    return rows.view(1, 1, height, 1) * cols.view(1, 1, 1, width)
+
+
+def indicator(comparison: Callable[..., Tensor], x: Tensor, threshold: float) -> Tensor:
+    """``comparison(x, threshold)`` as 0/1 in the dtype of ``x`` (e.g. ``indicator(torch.gt, x, 0)``).
+
+    The layers keep their validity masks in the working dtype and combine them by
+    products: a comparison written straight into a floating tensor, and a product of
+    two masks, each cost about one arithmetic pass, whereas on CPUs the boolean forms
+    (a comparison into ``bool``, ``torch.where`` on a mask, a cast of a mask) cost 4 to
+    15 times that. No gradient flows through a mask.
+    """
+    return comparison(x.detach(), threshold, out=torch.empty_like(x, memory_format=torch.contiguous_format))
 
 
 def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) -> dict[Offset, Tensor]:
@@ -119,7 +134,7 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
             r0, r1 = max(0, -dv), hp - max(0, dv)
             c0, c1 = max(0, -du), wp - max(0, du)
             moved = padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
-            diff = (moved - padded[..., r0:r1, c0:c1]).abs().sum(dim=1, keepdim=True)
+            diff = (moved - padded[..., r0:r1, c0:c1]).abs_().sum(dim=1, keepdim=True)
             # Image pixel x sits at padded a = x + s; its -o neighbor's map is read at a - o.
             out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
             opposite = (-o[0], -o[1])
@@ -132,12 +147,16 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
 # effect on a normalized sum, and it keeps exp() and later products out of subnormal
 # numbers, which on x86 CPUs are 15-35x slower than normal ones.
 _MAX_EXPONENT = 60.0
+# Added to invalid candidates' dissimilarities: far above any sum of color differences,
+# and finite in float32 (the narrowest working dtype).
+_INVALID = 1.0e30
 
 
 def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha: float) -> list[Tensor]:
     """``exp(-alpha * (g - min_valid g))`` for valid candidates, 0 for the others.
 
-    The edge weight of :mod:`depthnormal._edges` for the dissimilarities ``g``.
+    The edge weight of :mod:`depthnormal._edges` for the dissimilarities ``g``;
+    ``valid`` are 0/1 masks in the dtype of ``g``, each broadcastable to it.
 
     Subtracting the per-pixel minimum over valid candidates rescales a pixel's
     weights by a common positive factor, which every caller normalizes away, while
@@ -146,25 +165,18 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     image guide only).
     """
     with torch.no_grad():
-        big = torch.finfo(dissimilarity[0].dtype).max
-        masked = [torch.where(m, g, big) for g, m in zip(dissimilarity, valid, strict=True)]
+        # All candidates as one stack: each step below is one pass over it.
+        stacked = torch.stack(torch.broadcast_tensors(*dissimilarity, *valid)[: len(dissimilarity)])
+        masks = torch.stack(torch.broadcast_tensors(*valid))
+        # Invalid candidates are lifted far above any valid one before the minimum; a
+        # pixel without valid candidates gets a finite minimum and all-zero weights.
+        stacked.add_(1.0 - masks, alpha=_INVALID)
         # stack + amin: inductor fuses it far better than a chain of torch.minimum.
-        lowest = torch.stack(masked).amin(dim=0)
-        # A pixel without valid candidates keeps all-zero weights.
-        lowest = torch.where(lowest < big, lowest, torch.zeros_like(lowest))
-        return [
-            torch.where(m, edge_weight(g - lowest, alpha, max_exponent=_MAX_EXPONENT), 0.0)
-            for g, m in zip(dissimilarity, valid, strict=True)
-        ]
+        lowest = stacked.amin(dim=0)
+        weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT).mul_(masks)
+        return list(weights.unbind(0))
 
 
-def uniform_weights(valid: list[Tensor], dtype: torch.dtype) -> list[Tensor]:
-    """1 for valid candidates, 0 for the others, in ``dtype``: the weights without an image.
-
-    Computed as the edge weights of a constant image (:func:`shifted_exp_weights` of
-    zero dissimilarities at ``alpha = 0``) rather than by casting the masks: the same
-    values, but under ``torch.compile`` the cast made the layers several times slower
-    (docs: benchmarks, "the layers without an image").
-    """
-    zero = torch.zeros(valid[0].shape, dtype=dtype, device=valid[0].device)
-    return shifted_exp_weights([zero] * len(valid), valid, 0.0)
+def uniform_weights(valid: list[Tensor]) -> list[Tensor]:
+    """The weights without an image: the 0/1 masks ``valid`` themselves."""
+    return valid

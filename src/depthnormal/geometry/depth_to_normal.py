@@ -96,6 +96,7 @@ from depthnormal.geometry._stencil import (
     Offset,
     check_size_for_dilation,
     image_differences,
+    indicator,
     inside,
     shift,
     shifted_exp_weights,
@@ -131,11 +132,10 @@ def _pair_weights(
     masks: list[Tensor],
     differences: dict[Offset, Tensor] | None,
     alpha: float,
-    dtype: torch.dtype,
 ) -> list[Tensor]:
-    """Per-pair weights ``(B or 1, 1, H, W)``: border masks times edge weights."""
+    """Per-pair weights ``(B or 1, 1, H, W)``: the 0/1 pair masks times edge weights."""
     if differences is None:
-        return uniform_weights(masks, dtype)
+        return uniform_weights(masks)
     dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
     return shifted_exp_weights(dissimilarity, masks, alpha)
 
@@ -249,29 +249,31 @@ def depth_to_normal(
     d = depth.to(dtype)
     device = depth.device
     pairs = _PAPER_PAIRS + _CORNER_PAIRS if neighbors == 8 else _QUADRANT_PAIRS
-    # A neighbor counts where it lies inside the image and, with holes, is valid.
+    # A neighbor counts where it lies inside the image and, with holes, is valid. The
+    # masks are 0/1 in the working dtype and combine by products (see _stencil.indicator).
     present: dict[Offset, Tensor] = {}
     for o in sorted({o for pair in pairs for o in pair}):
-        present[o] = inside(height, width, o, device, dilation)
+        present[o] = inside(height, width, o, dtype, device, dilation)
     if valid is not None:
         valid_map = valid.to(dtype)
         for o in present:
-            present[o] = present[o] & valid & (shift(valid_map, o, dilation) > 0)
+            present[o] = present[o] * valid_map * shift(valid_map, o, dilation)
         # Holes are never read: any finite stand-in keeps the zero-weight terms at 0.
         d = torch.where(valid, d, torch.ones_like(d))
 
-    masks = [present[o0] & present[o1] for o0, o1 in pairs]
+    masks = [present[o0] * present[o1] for o0, o1 in pairs]
     if neighbors == 8:
-        interior = masks[0] & masks[1] & masks[2] & masks[3]
-        masks[4] = masks[4] & ~interior
-        masks[5] = masks[5] & ~interior
+        # The corner pairs count only where some paper pair is incomplete.
+        outside_interior = 1.0 - masks[0] * masks[1] * masks[2] * masks[3]
+        masks[4] = masks[4] * outside_interior
+        masks[5] = masks[5] * outside_interior
 
     differences = None
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), tuple(present), dilation)
     # image_differences sums over channels; the channel mean folds into alpha.
     channels = 1 if image is None else image.shape[1]
-    weights = _pair_weights(pairs, masks, differences, alpha / channels, dtype)
+    weights = _pair_weights(pairs, masks, differences, alpha / channels)
 
     p_sum, q_sum, s_sum = pair_sums(d, weights, pairs, dilation)
     fx, fy, _, _ = intrinsics_parameters(k)
@@ -285,13 +287,16 @@ def depth_to_normal(
     if valid is None:
         inv_norm = torch.rsqrt(squared.clamp_min(torch.finfo(dtype).tiny))
         return (torch.cat([n_x, n_y, n_z], dim=1) * inv_norm).to(depth.dtype)
-    has_pair = masks[0]
+    pair_count = masks[0]
     for mask in masks[1:]:
-        has_pair = has_pair | mask
-    defined = valid & has_pair
-    # n = 0 without pairs: normalize a stand-in there so that neither value nor gradient blows up.
-    inv_norm = torch.rsqrt(torch.where(defined, squared, 1.0).clamp_min(torch.finfo(dtype).tiny))
-    normals = torch.cat([n_x, n_y, n_z], dim=1) * (inv_norm * defined.to(dtype))
+        pair_count = pair_count + mask
+    # The masks hold the validity of the pixel itself: a pair implies a valid pixel.
+    defined = pair_count > 0
+    defined_map = indicator(torch.gt, pair_count, 0.0)
+    # n = 0 without pairs: normalize a stand-in (squared + 1 = 1) there, so that neither
+    # value nor gradient blows up.
+    inv_norm = torch.rsqrt((squared + (1.0 - defined_map)).clamp_min(torch.finfo(dtype).tiny))
+    normals = torch.cat([n_x, n_y, n_z], dim=1) * (inv_norm * defined_map)
     return MaskedNormals(normals.to(depth.dtype), defined)
 
 

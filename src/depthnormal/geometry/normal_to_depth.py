@@ -64,6 +64,7 @@ from depthnormal.geometry._stencil import (
     OFFSETS_8,
     check_size_for_dilation,
     image_differences,
+    indicator,
     shift,
     shifted_exp_weights,
     uniform_weights,
@@ -255,7 +256,9 @@ def normal_to_depth(
 
     fx, fy, _, _ = intrinsics_parameters(k)
     u_c, v_c = _centered_coordinates(k, height, width)
-    n_x, n_y, n_z = n[:, 0:1], n[:, 1:2], n[:, 2:3]
+    # split, not three slices: its backward is one concatenation, where each slice's
+    # backward fills a zero map of the normals' size.
+    n_x, n_y, n_z = n.split(1, dim=1)
     # With r(j) = r(i) - (du / fx, dv / fy, 0) for j = i - (du, dv), the candidate's
     # denominator is N(i).r(i) - du * N_x(i) / fx - dv * N_y(i) / fy: three maps read
     # at the neighbor, no per-candidate ray.
@@ -267,16 +270,18 @@ def normal_to_depth(
     candidate_valid: list[Tensor] = []
     with torch.no_grad():  # the ratios and which candidates count; the backward has its own
         # Everything is computed at the source pixel i and shifted once to the target
-        # j = i - (du, dv). Shifts read zeros outside the image, where the ratio 0 < lo
-        # marks them invalid.
+        # j = i - (du, dv). Shifts read zeros outside the image, which marks those
+        # candidates invalid. The masks are 0/1 in the working dtype and combine by
+        # products (see _stencil.indicator).
         # N(i).r(i) / N(i).r(j), and whether the ray meets the plane well away from parallel.
         ratios, usable = candidate_ratios(slope_x, slope_y, facing, offsets, dilation, eps)
+        valid_map = None if valid is None else valid.to(dtype)
         for (du, dv), ratio, meets in zip(offsets, ratios, usable, strict=True):
-            ok = meets & (ratio >= lo) & (ratio <= hi)
-            if valid is not None:
-                ok = ok & valid
-            received = shift(ok.to(dtype), (du, dv), dilation) > 0
-            candidate_valid.append(received if valid is None else received & valid)
+            ok = meets * indicator(torch.ge, ratio, lo) * indicator(torch.le, ratio, hi)
+            if valid_map is not None:
+                ok = ok * valid_map
+            received = shift(ok, (du, dv), dilation)
+            candidate_valid.append(received if valid_map is None else received * valid_map)
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
@@ -285,7 +290,7 @@ def normal_to_depth(
             [differences[o] for o in offsets], candidate_valid, alpha / image.shape[1]
         )
     else:
-        weights = uniform_weights(candidate_valid, dtype)
+        weights = uniform_weights(candidate_valid)
     # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
     # backward that keeps the weights only (see _candidates).
     refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios, eps)
