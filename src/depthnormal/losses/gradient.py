@@ -14,6 +14,7 @@ from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask
 from depthnormal._dtype import exact_under_autocast, working_dtype
+from depthnormal.losses._differences import absolute_differences
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
 
 __all__ = ["GradientMatchingLoss", "gradient_matching_loss"]
@@ -82,11 +83,8 @@ def _direction_differences(
     dtype = working_dtype(prediction.dtype, target.dtype)
     residual = prediction.to(dtype) - target.to(dtype)
     out = []
-    for dim in (-1, -2):
+    for dim, diff in zip((-1, -2), absolute_differences(residual), strict=True):
         n = residual.shape[dim]
-        diff = (
-            (residual.narrow(dim, 1, n - 1) - residual.narrow(dim, 0, n - 1)).abs().mean(dim=1, keepdim=True)
-        )
         m = None if weight is None else weight.narrow(dim, 0, n - 1)
         v = None
         if valid is not None:

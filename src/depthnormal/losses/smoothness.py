@@ -38,6 +38,7 @@ from torch import Tensor, nn
 from depthnormal._checks import check_alpha, check_choice, check_like, check_map
 from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal._edges import color_difference, edge_weight
+from depthnormal.losses._differences import absolute_differences
 from depthnormal.losses._reduce import REDUCTIONS, Reduction
 
 __all__ = ["SmoothnessLoss", "smoothness_loss"]
@@ -47,10 +48,8 @@ __all__ = ["SmoothnessLoss", "smoothness_loss"]
 DEFAULT_SMOOTHNESS_ALPHA: float = 1.0
 
 
-def _differences(x: Tensor, dim: int, order: int) -> Tensor:
+def _second_differences(x: Tensor, dim: int) -> Tensor:
     n = x.shape[dim]
-    if order == 1:
-        return x.narrow(dim, 1, n - 1) - x.narrow(dim, 0, n - 1)
     return x.narrow(dim, 0, n - 2) - 2 * x.narrow(dim, 1, n - 2) + x.narrow(dim, 2, n - 2)
 
 
@@ -134,9 +133,12 @@ def smoothness_loss(
         )
     given = values.dtype
     values = values.to(working_dtype(given))
+    if order == 1:  # along x and y in one pass, with a short backward (losses._differences)
+        penalties = list(absolute_differences(values))
+    else:
+        penalties = [_second_differences(values, dim).abs().mean(dim=1, keepdim=True) for dim in (-1, -2)]
     terms = []
-    for dim in (-1, -2):
-        penalty = _differences(values, dim, order).abs().mean(dim=1, keepdim=True)
+    for dim, penalty in zip((-1, -2), penalties, strict=True):
         weight = _edge_weight(None if image is None else image.to(values.dtype), dim, order, alpha)
         terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
     if mixed:
