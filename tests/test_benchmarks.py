@@ -143,3 +143,31 @@ def test_bench_step_keeps_freed_memory_when_asked(monkeypatch, capsys) -> None:
     monkeypatch.setattr(bench_step, "keep_freed_memory", lambda: False)  # not glibc: refused, not ignored
     with pytest.raises(SystemExit):
         bench_step.main([*TINY["bench_step"], "--keep-freed-memory"])
+
+
+def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys) -> None:
+    import subprocess
+    import sys
+
+    from benchmarks import compare_revision
+
+    repo = Path(__file__).resolve().parents[1]
+    compare_revision.main(shlex.split("--against HEAD --batch 1 --height 32 --width 64 --rounds 1 --runs 1"))
+    header, rows = _table(capsys.readouterr().out)
+    assert header[1].startswith("HEAD (")
+    assert header[3] == "ratio"
+    labels = [row[0] for row in rows]
+    assert labels == [
+        "depth_to_normal",
+        "d2n -> n2d (training path)",
+        "objective, Eq. 7 baseline",
+        "objective, Eq. 9 full model",
+        "d-n terms added (paired)",
+    ]
+    for row in rows:
+        assert float(row[3]) == pytest.approx(float(row[2]) / float(row[1]), rel=0.02, abs=2e-3)
+    # The copy was imported under its own name and removed again.
+    assert not [m for m in sys.modules if m.startswith("depthnormal_at_")]
+    clean = subprocess.run(["git", "-C", str(repo), "diff", "--quiet", "HEAD", "--", "src"]).returncode == 0
+    if clean:  # the same code on both sides gives the same numbers
+        assert all(float(row[4]) == 0.0 for row in rows if row[4])

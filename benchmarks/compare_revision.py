@@ -1,0 +1,210 @@
+"""The library at another git revision against the working tree, timed in one process.
+
+Usage::
+
+    python -m benchmarks.compare_revision --against HEAD~3            # B=4, 128x416
+    python -m benchmarks.compare_revision --against v0.1.0 --rounds 15 --cases objective
+
+Timings of two code versions taken in two processes differ by the machine's drift
+between them, which on a shared machine is larger than many changes worth measuring.
+This script exports ``src/depthnormal`` at ``--against`` (``git archive``) into a
+temporary folder as a package of another name, imports it beside the working tree's
+``depthnormal`` and times the same cases of both in interleaved rounds: in each round
+every case of both versions runs a few times in turn and keeps its fastest run; the
+table gives the median over rounds and the ratio working tree / revision of those
+medians. It also prints the largest difference between the two versions' outputs and
+gradients, so that a speed-up that changes the numbers is seen.
+
+Cases (forward + backward, gradients to the depths as in training):
+
+* ``layers``: ``depth_to_normal`` (edge-aware, 8 neighbours) and the training path
+  ``depth_to_normal -> normal_to_depth`` at full scale;
+* ``objective``: the 4-scale objective, Eq. 7 baseline and Eq. 9 full model, 2 source
+  views, and the time the d-n terms add (the median over rounds of the paired
+  difference).
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import re
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import torch
+
+import depthnormal
+from benchmarks.harness import machine, markdown_table, size_parser
+
+CASES = ("layers", "objective")
+_REPO = Path(__file__).resolve().parents[1]
+
+
+def export_revision(revision: str, into: Path) -> str:
+    """Write ``src/depthnormal`` at ``revision`` under ``into`` as a package; return its name."""
+    git = ["git", "-C", str(_REPO)]
+    sha = subprocess.run([*git, "rev-parse", "--short", revision], capture_output=True, text=True, check=True)
+    name = f"depthnormal_at_{sha.stdout.strip()}"
+    archive = subprocess.run(
+        [*git, "archive", "--format=tar", revision, "src/depthnormal"], capture_output=True, check=True
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    package = into / name
+    (into / "src" / "depthnormal").rename(package)
+    word = re.compile(r"\bdepthnormal\b")
+    for path in package.rglob("*.py"):
+        path.write_text(word.sub(name, path.read_text()))
+    return name
+
+
+def _inputs(batch: int, height: int, width: int) -> dict[str, object]:
+    g = torch.Generator().manual_seed(0)
+    sources = 2
+    return {
+        "target": torch.rand(batch, 3, height, width, generator=g),
+        "sources": torch.rand(batch, sources, 3, height, width, generator=g),
+        "depths": [
+            (1.0 + 9.0 * torch.rand(batch, 1, height >> s, width >> s, generator=g)).requires_grad_()
+            for s in range(4)
+        ],
+        "vec": (0.01 * torch.randn(batch, sources, 6, generator=g)).requires_grad_(),
+        "logits": [
+            torch.randn(batch, sources, height >> s, width >> s, generator=g).requires_grad_()
+            for s in range(4)
+        ],
+        "K": torch.tensor(
+            [[0.58 * width, 0.0, width / 2 - 0.5], [0.0, 1.92 * height, height / 2 - 0.5], [0.0, 0.0, 1.0]]
+        ),
+    }
+
+
+def _cases(lib: ModuleType, case: str, x: dict[str, object]) -> dict[str, Callable[[], list[torch.Tensor]]]:
+    """Named runs of one version; each returns its outputs and gradients (detached)."""
+    depth: torch.Tensor = x["depths"][0]  # type: ignore[index]
+    target: torch.Tensor = x["target"]  # type: ignore[assignment]
+    K: torch.Tensor = x["K"]  # type: ignore[assignment]
+
+    def grads(loss: torch.Tensor, leaves: list[torch.Tensor]) -> list[torch.Tensor]:
+        return [loss.detach(), *torch.autograd.grad(loss, leaves)]
+
+    if case == "layers":
+
+        def normals() -> list[torch.Tensor]:
+            return grads(lib.depth_to_normal(depth, K, target).square().sum(), [depth])
+
+        def chain() -> list[torch.Tensor]:
+            n = lib.depth_to_normal(depth, K, target)
+            return grads(lib.normal_to_depth(depth, n, K, target).sum(), [depth])
+
+        return {"depth_to_normal": normals, "d2n -> n2d (training path)": chain}
+
+    losses = importlib.import_module(f"{lib.__name__}.losses")
+    leaves = [*x["depths"], x["vec"], *x["logits"]]  # type: ignore[misc]
+
+    def objective(depth_normal: bool) -> Callable[[], list[torch.Tensor]]:
+        loss = losses.DepthNormalLoss(losses.ObjectiveConfig(depth_normal=depth_normal))
+
+        def run() -> list[torch.Tensor]:
+            poses = lib.pose_vec_to_matrix(x["vec"], "euler")
+            total, _ = loss(target, x["sources"], x["depths"], poses, K, x["logits"])
+            return grads(total, leaves)
+
+        return run
+
+    return {"objective, Eq. 7 baseline": objective(False), "objective, Eq. 9 full model": objective(True)}
+
+
+def _interleaved(
+    versions: dict[str, dict[str, Callable[[], list[torch.Tensor]]]], rounds: int, runs: int
+) -> dict[tuple[str, str], list[float]]:
+    """Per ``(version, case)``, the fastest of ``runs`` runs (ms) in each round."""
+    # Case by case, the revision's run and then the working tree's, so drift hits both alike.
+    labels = list(next(iter(versions.values())))
+    times: dict[tuple[str, str], list[float]] = {(v, c): [] for c in labels for v in versions}
+    for _ in range(rounds):
+        for version, case in times:
+            best = float("inf")
+            for _ in range(runs):
+                start = time.perf_counter()
+                versions[version][case]()
+                best = min(best, time.perf_counter() - start)
+            times[(version, case)].append(1e3 * best)
+    return times
+
+
+def compare(
+    revision: str, cases: tuple[str, ...], batch: int, height: int, width: int, rounds: int, runs: int
+) -> tuple[list[list[str]], str]:
+    """The table rows (case, revision ms, working tree ms, ratio, max difference) and the copy's name."""
+    x = _inputs(batch, height, width)
+    rows: list[list[str]] = []
+    with tempfile.TemporaryDirectory() as folder:
+        name = export_revision(revision, Path(folder))
+        sys.path.insert(0, folder)
+        try:
+            old = importlib.import_module(name)
+            for case in cases:
+                versions = {"old": _cases(old, case, x), "new": _cases(depthnormal, case, x)}
+                for label, run in versions["new"].items():
+                    a, b = versions["old"][label](), run()
+                    largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))
+                    rows.append([label, "", "", "", f"{largest:.1e}"])
+                _interleaved(versions, 1, 1)  # warm-up
+                times = _interleaved(versions, rounds, runs)
+                for row in rows[-len(versions["new"]) :]:
+                    before, after = (statistics.median(times[(v, row[0])]) for v in ("old", "new"))
+                    row[1:4] = [f"{before:.1f}", f"{after:.1f}", f"{after / before:.3f}"]
+                if case == "objective":
+                    base, full = list(versions["new"])
+                    added = [
+                        statistics.median(
+                            f - b for b, f in zip(times[(v, base)], times[(v, full)], strict=True)
+                        )
+                        for v in ("old", "new")
+                    ]
+                    ratio = f"{added[1] / added[0]:.3f}"
+                    rows.append(["d-n terms added (paired)", f"{added[0]:.1f}", f"{added[1]:.1f}", ratio, ""])
+        finally:
+            sys.path.remove(folder)
+            for module in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+                del sys.modules[module]
+    return rows, name
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = size_parser(__doc__.split("\n\n")[0] if __doc__ else None)
+    parser.add_argument("--against", required=True, help="a git revision, e.g. HEAD~1 or a tag")
+    parser.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES))
+    parser.add_argument("--rounds", type=int, default=9)
+    parser.add_argument(
+        "--runs", type=int, default=3, help="runs of each case per round (the fastest counts)"
+    )
+    args = parser.parse_args(argv)
+    rows, name = compare(
+        args.against, tuple(args.cases), args.batch, args.height, args.width, args.rounds, args.runs
+    )
+    print(
+        f"B={args.batch}, {args.height}x{args.width}, float32, eager, {args.rounds} interleaved rounds "
+        f"of {args.runs} runs, CPU ({machine()})"
+    )
+    header = [
+        "case",
+        f"{args.against} ({name[len('depthnormal_at_') :]}) ms",
+        "working tree ms",
+        "ratio",
+        "max abs difference",
+    ]
+    print(markdown_table(header, rows))
+
+
+if __name__ == "__main__":
+    main()
