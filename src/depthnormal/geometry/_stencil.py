@@ -83,16 +83,13 @@ def accumulate_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: 
     return torch.addcmul(total, x, y, value=coefficient)
 
 
-def inside(
-    height: int, width: int, offset: Offset, dtype: torch.dtype, device: torch.device, scale: int = 1
-) -> Tensor:
-    """``(1, 1, H, W)`` in ``dtype``: 1 where pixel ``(u, v) + offset * scale`` is in the image, else 0."""
-    du, dv = offset[0] * scale, offset[1] * scale
-    u = torch.arange(width, device=device)
-    v = torch.arange(height, device=device)
-    cols = ((u + du >= 0) & (u + du < width)).to(dtype)
-    rows = ((v + dv >= 0) & (v + dv < height)).to(dtype)
-    return rows.view(1, 1, height, 1) * cols.view(1, 1, 1, width)
+def inside(ones: Tensor, offset: Offset, scale: int = 1) -> Tensor:
+    """1 where pixel ``(u, v) + offset * scale`` lies inside the image, else 0.
+
+    ``ones`` is a map of ones ``(1, 1, H, W)`` in the working dtype: its zero-filling
+    shift is the mask, one operation.
+    """
+    return shift(ones, offset, scale)
 
 
 def indicator(comparison: Callable[..., Tensor], x: Tensor, threshold: float) -> Tensor:

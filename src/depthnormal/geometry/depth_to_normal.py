@@ -251,9 +251,8 @@ def depth_to_normal(
     pairs = _PAPER_PAIRS + _CORNER_PAIRS if neighbors == 8 else _QUADRANT_PAIRS
     # A neighbor counts where it lies inside the image and, with holes, is valid. The
     # masks are 0/1 in the working dtype and combine by products (see _stencil.indicator).
-    present: dict[Offset, Tensor] = {}
-    for o in sorted({o for pair in pairs for o in pair}):
-        present[o] = inside(height, width, o, dtype, device, dilation)
+    ones = torch.ones(1, 1, height, width, dtype=dtype, device=device)
+    present = {o: inside(ones, o, dilation) for o in sorted({o for pair in pairs for o in pair})}
     if valid is not None:
         valid_map = valid.to(dtype)
         for o in present:

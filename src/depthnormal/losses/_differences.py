@@ -48,8 +48,12 @@ class _AbsoluteDifferences(torch.autograd.Function):
         (x,) = ctx.saved_tensors
         channels = x.shape[1]
         step_x, step_y = _steps(x)
-        along_x = torch.sign(step_x) * (grad_x / channels)
-        along_y = torch.sign(step_y) * (grad_y / channels)
+        if torch.is_grad_enabled():  # a graph of the backward: no in-place updates
+            along_x = torch.sign(step_x) * (grad_x / channels)
+            along_y = torch.sign(step_y) * (grad_y / channels)
+        else:  # the differences are fresh: their signs and products may overwrite them
+            along_x = step_x.sign_().mul_(grad_x / channels)
+            along_y = step_y.sign_().mul_(grad_y / channels)
         # +t at the far pixel of each difference, -t at its near pixel.
         grad = F.pad(along_x, (1, 0))
         grad[..., :-1] -= along_x
