@@ -22,6 +22,9 @@ Cases (forward + backward, gradients to the depths as in training):
 * ``objective``: the 4-scale objective, Eq. 7 baseline and Eq. 9 full model, 2 source
   views, and the time the d-n terms add (the median over rounds of the paired
   difference).
+
+``--compile`` compiles the layers' cases of both versions (``torch.compile``, one
+graph each; the compilation is not timed) and leaves the objective eager.
 """
 
 from __future__ import annotations
@@ -87,7 +90,9 @@ def _inputs(batch: int, height: int, width: int) -> dict[str, object]:
     }
 
 
-def _cases(lib: ModuleType, case: str, x: dict[str, object]) -> dict[str, Callable[[], list[torch.Tensor]]]:
+def _cases(
+    lib: ModuleType, case: str, x: dict[str, object], compiled: bool
+) -> dict[str, Callable[[], list[torch.Tensor]]]:
     """Named runs of one version; each returns its outputs and gradients (detached)."""
     depth: torch.Tensor = x["depths"][0]  # type: ignore[index]
     target: torch.Tensor = x["target"]  # type: ignore[assignment]
@@ -98,14 +103,16 @@ def _cases(lib: ModuleType, case: str, x: dict[str, object]) -> dict[str, Callab
 
     if case == "layers":
 
-        def normals() -> list[torch.Tensor]:
-            return grads(lib.depth_to_normal(depth, K, target).square().sum(), [depth])
+        def normals_of(d: torch.Tensor) -> torch.Tensor:
+            return lib.depth_to_normal(d, K, target).square().sum()
 
-        def chain() -> list[torch.Tensor]:
-            n = lib.depth_to_normal(depth, K, target)
-            return grads(lib.normal_to_depth(depth, n, K, target).sum(), [depth])
+        def chain_of(d: torch.Tensor) -> torch.Tensor:
+            return lib.normal_to_depth(d, lib.depth_to_normal(d, K, target), K, target).sum()
 
-        return {"depth_to_normal": normals, "d2n -> n2d (training path)": chain}
+        layers = {"depth_to_normal": normals_of, "d2n -> n2d (training path)": chain_of}
+        if compiled:
+            layers = {f"compiled {k}": torch.compile(f, fullgraph=True) for k, f in layers.items()}
+        return {k: (lambda f=f: grads(f(depth), [depth])) for k, f in layers.items()}
 
     losses = importlib.import_module(f"{lib.__name__}.losses")
     leaves = [*x["depths"], x["vec"], *x["logits"]]  # type: ignore[misc]
@@ -142,7 +149,14 @@ def _interleaved(
 
 
 def compare(
-    revision: str, cases: tuple[str, ...], batch: int, height: int, width: int, rounds: int, runs: int
+    revision: str,
+    cases: tuple[str, ...],
+    batch: int,
+    height: int,
+    width: int,
+    rounds: int,
+    runs: int,
+    compiled: bool = False,
 ) -> tuple[list[list[str]], str]:
     """The table rows (case, revision ms, working tree ms, ratio, max difference) and the copy's name."""
     x = _inputs(batch, height, width)
@@ -153,7 +167,9 @@ def compare(
         try:
             old = importlib.import_module(name)
             for case in cases:
-                versions = {"old": _cases(old, case, x), "new": _cases(depthnormal, case, x)}
+                versions = {
+                    v: _cases(lib, case, x, compiled) for v, lib in (("old", old), ("new", depthnormal))
+                }
                 for label, run in versions["new"].items():
                     a, b = versions["old"][label](), run()
                     largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))
@@ -186,14 +202,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES))
     parser.add_argument("--rounds", type=int, default=9)
     parser.add_argument(
+        "--compile", action="store_true", help="compile the layers' cases (torch.compile, fullgraph)"
+    )
+    parser.add_argument(
         "--runs", type=int, default=3, help="runs of each case per round (the fastest counts)"
     )
     args = parser.parse_args(argv)
     rows, name = compare(
-        args.against, tuple(args.cases), args.batch, args.height, args.width, args.rounds, args.runs
+        args.against,
+        tuple(args.cases),
+        args.batch,
+        args.height,
+        args.width,
+        args.rounds,
+        args.runs,
+        args.compile,
     )
     print(
-        f"B={args.batch}, {args.height}x{args.width}, float32, eager, {args.rounds} interleaved rounds "
+        f"B={args.batch}, {args.height}x{args.width}, float32, {'compiled' if args.compile else 'eager'}, "
+        f"{args.rounds} interleaved rounds "
         f"of {args.runs} runs, CPU ({machine()})"
     )
     header = [

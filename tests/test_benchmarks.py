@@ -164,8 +164,15 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
         "objective, Eq. 9 full model",
         "d-n terms added (paired)",
     ]
-    for row in rows:
-        assert float(row[3]) == pytest.approx(float(row[2]) / float(row[1]), rel=0.02, abs=2e-3)
+    for row in rows:  # the ratio of the unrounded times, the times rounded to 0.1 ms
+        before, after, ratio = float(row[1]), float(row[2]), float(row[3])
+        if before < 0.2:  # a paired difference near 0 at this size: no ratio to check
+            continue
+        assert (
+            (after - 0.05) / (before + 0.05) - 1e-3
+            <= ratio
+            <= (after + 0.05) / max(before - 0.05, 1e-9) + 1e-3
+        )
     # The copy was imported under its own name and removed again.
     assert not [m for m in sys.modules if m.startswith("depthnormal_at_")]
     clean = subprocess.run(["git", "-C", str(repo), "diff", "--quiet", "HEAD", "--", "src"]).returncode == 0

@@ -27,11 +27,16 @@ def color_difference(a: Tensor, b: Tensor) -> Tensor:
         return (a - b).abs_().mean(dim=1, keepdim=True)
 
 
-def edge_weight(difference: Tensor, alpha: float, *, max_exponent: float = math.inf) -> Tensor:
-    """``exp(-alpha * difference)``, the exponent capped at ``max_exponent``."""
+def edge_weight(
+    difference: Tensor, alpha: float, *, max_exponent: float = math.inf, in_place: bool = False
+) -> Tensor:
+    """``exp(-alpha * difference)``, the exponent capped at ``max_exponent``.
+
+    ``in_place=True`` overwrites ``difference`` with the weights instead of allocating.
+    """
     with torch.no_grad():
         # -(alpha d) is (-alpha) d exactly; the one new tensor is then updated in place.
-        exponent = difference * -alpha
+        exponent = difference.mul_(-alpha) if in_place else difference * -alpha
         if max_exponent < math.inf:
             exponent.clamp_(min=-max_exponent)
         return exponent.exp_()

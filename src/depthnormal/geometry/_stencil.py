@@ -99,8 +99,12 @@ def indicator(comparison: Callable[..., Tensor], x: Tensor, threshold: float) ->
     products: a comparison written straight into a floating tensor, and a product of
     two masks, each cost about one arithmetic pass, whereas on CPUs the boolean forms
     (a comparison into ``bool``, ``torch.where`` on a mask, a cast of a mask) cost 4 to
-    15 times that. No gradient flows through a mask.
+    15 times that. Compiled, the comparison is cast instead: the compiler fuses the
+    cast, and an ``out=`` buffer would be one more tensor to materialize. No gradient
+    flows through a mask.
     """
+    if torch.compiler.is_compiling():  # a cast the compiler fuses into the comparison's consumers
+        return comparison(x.detach(), threshold).to(x.dtype)
     return comparison(x.detach(), threshold, out=torch.empty_like(x, memory_format=torch.contiguous_format))
 
 
@@ -162,16 +166,17 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     image guide only).
     """
     with torch.no_grad():
-        # All candidates as one stack: each step below is one pass over it.
+        # All candidates as one stack: each step below is one pass over it, in place.
         stacked = torch.stack(torch.broadcast_tensors(*dissimilarity, *valid)[: len(dissimilarity)])
-        masks = torch.stack(torch.broadcast_tensors(*valid))
+        invalid = torch.stack(torch.broadcast_tensors(*valid)).neg_().add_(1.0)  # 1 - mask, exactly
         # Invalid candidates are lifted far above any valid one before the minimum; a
         # pixel without valid candidates gets a finite minimum and all-zero weights.
-        stacked.add_(1.0 - masks, alpha=_INVALID)
+        stacked.add_(invalid, alpha=_INVALID)
         # stack + amin: inductor fuses it far better than a chain of torch.minimum.
         lowest = stacked.amin(dim=0)
-        weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT).mul_(masks)
-        return list(weights.unbind(0))
+        weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT, in_place=True)
+        # w - w (1 - mask): w where valid, exactly 0 elsewhere.
+        return list(weights.addcmul_(weights, invalid, value=-1.0).unbind(0))
 
 
 def uniform_weights(valid: list[Tensor]) -> list[Tensor]:

@@ -282,6 +282,7 @@ def normal_to_depth(
                 ok = ok * valid_map
             received = shift(ok, (du, dv), dilation)
             candidate_valid.append(received if valid_map is None else received * valid_map)
+        del usable  # the masks at the source pixels: no longer needed
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
