@@ -18,7 +18,8 @@ gradients, so that a speed-up that changes the numbers is seen.
 Cases (forward + backward, gradients to the depths as in training):
 
 * ``layers``: ``depth_to_normal`` (edge-aware, 8 neighbours) and the training path
-  ``depth_to_normal -> normal_to_depth`` at full scale;
+  ``depth_to_normal -> normal_to_depth`` at full scale, and that path without a guide
+  image (uniform weights);
 * ``objective``: the 4-scale objective, Eq. 7 baseline and Eq. 9 full model, 2 source
   views, and the time the d-n terms add (the median over rounds of the paired
   difference).
@@ -109,7 +110,14 @@ def _cases(
         def chain_of(d: torch.Tensor) -> torch.Tensor:
             return lib.normal_to_depth(d, lib.depth_to_normal(d, K, target), K, target).sum()
 
-        layers = {"depth_to_normal": normals_of, "d2n -> n2d (training path)": chain_of}
+        def plain_chain_of(d: torch.Tensor) -> torch.Tensor:
+            return lib.normal_to_depth(d, lib.depth_to_normal(d, K), K).sum()
+
+        layers = {
+            "depth_to_normal": normals_of,
+            "d2n -> n2d (training path)": chain_of,
+            "d2n -> n2d (no image)": plain_chain_of,
+        }
         if compiled:
             layers = {f"compiled {k}": torch.compile(f, fullgraph=True) for k, f in layers.items()}
         return {k: (lambda f=f: grads(f(depth), [depth])) for k, f in layers.items()}

@@ -160,6 +160,7 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
     assert labels == [
         "depth_to_normal",
         "d2n -> n2d (training path)",
+        "d2n -> n2d (no image)",
         "objective, Eq. 7 baseline",
         "objective, Eq. 9 full model",
         "d-n terms added (paired)",

@@ -177,8 +177,3 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
         weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT, in_place=True)
         # w - w (1 - mask): w where valid, exactly 0 elsewhere.
         return list(weights.addcmul_(weights, invalid, value=-1.0).unbind(0))
-
-
-def uniform_weights(valid: list[Tensor]) -> list[Tensor]:
-    """The weights without an image: the 0/1 masks ``valid`` themselves."""
-    return valid

@@ -100,7 +100,6 @@ from depthnormal.geometry._stencil import (
     inside,
     shift,
     shifted_exp_weights,
-    uniform_weights,
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 from depthnormal.geometry.masked import MaskedNormals
@@ -135,7 +134,7 @@ def _pair_weights(
 ) -> list[Tensor]:
     """Per-pair weights ``(B or 1, 1, H, W)``: the 0/1 pair masks times edge weights."""
     if differences is None:
-        return uniform_weights(masks)
+        return masks  # without an image the weights are the 0/1 masks themselves
     dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
     return shifted_exp_weights(dissimilarity, masks, alpha)
 

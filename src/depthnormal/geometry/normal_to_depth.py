@@ -67,7 +67,6 @@ from depthnormal.geometry._stencil import (
     indicator,
     shift,
     shifted_exp_weights,
-    uniform_weights,
 )
 from depthnormal.geometry.camera import _centered_coordinates, intrinsics_parameters
 from depthnormal.geometry.depth_to_normal import DEFAULT_ALPHA
@@ -291,7 +290,7 @@ def normal_to_depth(
             [differences[o] for o in offsets], candidate_valid, alpha / image.shape[1]
         )
     else:
-        weights = uniform_weights(candidate_valid)
+        weights = candidate_valid  # without an image the weights are the 0/1 masks themselves
     # The candidates D(i) N(i).r(i) / N(i).r(j) and their weighted mean, with a
     # backward that keeps the weights only (see _candidates).
     refined = candidate_average(d, slope_x, slope_y, facing, weights, offsets, dilation, ratios, eps)
