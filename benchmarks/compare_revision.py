@@ -42,10 +42,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
+from typing import NamedTuple
 
 import torch
 
 import depthnormal
+from benchmarks.bench_objective import make_inputs
 from benchmarks.harness import machine, markdown_table, size_parser
 
 CASES = ("layers", "objective")
@@ -70,34 +72,33 @@ def export_revision(revision: str, into: Path) -> str:
     return name
 
 
-def _inputs(batch: int, height: int, width: int) -> dict[str, object]:
-    g = torch.Generator().manual_seed(0)
-    sources = 2
-    return {
-        "target": torch.rand(batch, 3, height, width, generator=g),
-        "sources": torch.rand(batch, sources, 3, height, width, generator=g),
-        "depths": [
-            (1.0 + 9.0 * torch.rand(batch, 1, height >> s, width >> s, generator=g)).requires_grad_()
-            for s in range(4)
-        ],
-        "vec": (0.01 * torch.randn(batch, sources, 6, generator=g)).requires_grad_(),
-        "logits": [
-            torch.randn(batch, sources, height >> s, width >> s, generator=g).requires_grad_()
-            for s in range(4)
-        ],
-        "K": torch.tensor(
-            [[0.58 * width, 0.0, width / 2 - 0.5], [0.0, 1.92 * height, height / 2 - 0.5], [0.0, 0.0, 1.0]]
-        ),
-    }
+class _Inputs(NamedTuple):
+    target: torch.Tensor
+    sources: torch.Tensor
+    depths: list[torch.Tensor]
+    vec: torch.Tensor
+    logits: list[torch.Tensor]
+    K: torch.Tensor
+
+
+def _inputs(batch: int, height: int, width: int) -> _Inputs:
+    """The objective benchmark's inputs (4 scales, 2 sources), the predictions as leaves."""
+    target, sources, depths, vec, logits, K = make_inputs(batch, height, width, scales=4, sources=2)
+    return _Inputs(
+        target,
+        sources,
+        [d.requires_grad_() for d in depths],
+        vec.requires_grad_(),
+        [m.requires_grad_() for m in logits],
+        K,
+    )
 
 
 def _cases(
-    lib: ModuleType, case: str, x: dict[str, object], compiled: bool
+    lib: ModuleType, case: str, x: _Inputs, compiled: bool
 ) -> dict[str, Callable[[], list[torch.Tensor]]]:
     """Named runs of one version; each returns its outputs and gradients (detached)."""
-    depth: torch.Tensor = x["depths"][0]  # type: ignore[index]
-    target: torch.Tensor = x["target"]  # type: ignore[assignment]
-    K: torch.Tensor = x["K"]  # type: ignore[assignment]
+    depth, target, K = x.depths[0], x.target, x.K
 
     def grads(loss: torch.Tensor, leaves: list[torch.Tensor]) -> list[torch.Tensor]:
         return [loss.detach(), *torch.autograd.grad(loss, leaves)]
@@ -120,17 +121,21 @@ def _cases(
         }
         if compiled:
             layers = {f"compiled {k}": torch.compile(f, fullgraph=True) for k, f in layers.items()}
-        return {k: (lambda f=f: grads(f(depth), [depth])) for k, f in layers.items()}
+
+        def timed(of: Callable[[torch.Tensor], torch.Tensor]) -> Callable[[], list[torch.Tensor]]:
+            return lambda: grads(of(depth), [depth])
+
+        return {k: timed(f) for k, f in layers.items()}
 
     losses = importlib.import_module(f"{lib.__name__}.losses")
-    leaves = [*x["depths"], x["vec"], *x["logits"]]  # type: ignore[misc]
+    leaves = [*x.depths, x.vec, *x.logits]
 
     def objective(depth_normal: bool) -> Callable[[], list[torch.Tensor]]:
         loss = losses.DepthNormalLoss(losses.ObjectiveConfig(depth_normal=depth_normal))
 
         def run() -> list[torch.Tensor]:
-            poses = lib.pose_vec_to_matrix(x["vec"], "euler")
-            total, _ = loss(target, x["sources"], x["depths"], poses, K, x["logits"])
+            poses = lib.pose_vec_to_matrix(x.vec, "euler")
+            total, _ = loss(target, x.sources, x.depths, poses, K, x.logits)
             return grads(total, leaves)
 
         return run
