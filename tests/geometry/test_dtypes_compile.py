@@ -74,6 +74,28 @@ def test_compile_fullgraph_traces_forward_and_backward(op):
     assert torch.allclose(d1.grad, d2.grad, atol=1e-5)
 
 
+def test_compiled_normal_to_depth_is_finite_where_pixels_have_no_candidate():
+    # Rough depth: some pixels keep no candidate (every depth ratio out of range), whose
+    # weights must come out exactly 0, not 0 * inf, in the compiled form of the weights too.
+    torch._dynamo.reset()
+    g = torch.Generator().manual_seed(2)
+    depth = 1 + 9 * torch.rand(2, 1, 24, 32, generator=g)
+    image = torch.rand(2, 3, 24, 32, generator=g)
+    k = torch.tensor([[240.0, 0.0, 15.5], [0.0, 245.0, 11.5], [0.0, 0.0, 1.0]])
+    normals = depth_to_normal(depth, k, image).detach()
+    _, weights = normal_to_depth(depth, normals, k, image, return_weights=True)
+    assert bool((weights.sum(dim=1) == 0).any())  # the case under test occurs
+    compiled = torch.compile(normal_to_depth, fullgraph=True, backend="aot_eager")
+    d1, d2 = depth.clone().requires_grad_(True), depth.clone().requires_grad_(True)
+    eager, traced = normal_to_depth(d1, normals, k, image), compiled(d2, normals, k, image)
+    assert bool(torch.isfinite(traced).all())
+    torch.testing.assert_close(traced, eager)
+    eager.sum().backward()
+    traced.sum().backward()
+    assert bool(torch.isfinite(d2.grad).all())
+    torch.testing.assert_close(d2.grad, d1.grad)
+
+
 def _inductor_matches_eager(op):
     torch._dynamo.reset()
     d, k, im = scene(torch.float32)

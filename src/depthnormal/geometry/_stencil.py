@@ -174,6 +174,14 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
         stacked.add_(invalid, alpha=_INVALID)
         # stack + amin: inductor fuses it far better than a chain of torch.minimum.
         lowest = stacked.amin(dim=0)
+        if torch.compiler.is_compiling():
+            # One weight per candidate, which the compiler fuses into its consumers; the
+            # stack updated in place (below) is the cheaper form only in eager mode.
+            # The lifted values: never below the minimum, so no exponent is positive.
+            return [
+                edge_weight(lifted - lowest, alpha, max_exponent=_MAX_EXPONENT) * m
+                for lifted, m in zip(stacked.unbind(0), valid, strict=True)
+            ]
         weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT, in_place=True)
         # w - w (1 - mask): w where valid, exactly 0 elsewhere.
         return list(weights.addcmul_(weights, invalid, value=-1.0).unbind(0))
