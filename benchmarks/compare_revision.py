@@ -57,12 +57,18 @@ _REPO = Path(__file__).resolve().parents[1]
 def export_revision(revision: str, into: Path) -> str:
     """Write ``src/depthnormal`` at ``revision`` under ``into`` as a package; return its name."""
     git = ["git", "-C", str(_REPO)]
-    sha = subprocess.run([*git, "rev-parse", "--short", revision], capture_output=True, text=True, check=True)
+    sha = subprocess.run(
+        [*git, "rev-parse", "--short", "--verify", f"{revision}^{{commit}}"], capture_output=True, text=True
+    )
+    if sha.returncode != 0:
+        raise SystemExit(f"--against: {revision!r} is not a commit of {_REPO}")
     name = f"depthnormal_at_{sha.stdout.strip()}"
     archive = subprocess.run(
-        [*git, "archive", "--format=tar", revision, "src/depthnormal"], capture_output=True, check=True
-    ).stdout
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        [*git, "archive", "--format=tar", revision, "src/depthnormal"], capture_output=True
+    )
+    if archive.returncode != 0:
+        raise SystemExit(f"--against: {revision!r} has no src/depthnormal to compare with")
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
         tar.extractall(into, filter="data")
     package = into / name
     (into / "src" / "depthnormal").rename(package)
@@ -180,9 +186,14 @@ def compare(
         try:
             old = importlib.import_module(name)
             for case in cases:
-                versions = {
-                    v: _cases(lib, case, x, compiled) for v, lib in (("old", old), ("new", depthnormal))
-                }
+                try:
+                    versions = {
+                        v: _cases(lib, case, x, compiled) for v, lib in (("old", old), ("new", depthnormal))
+                    }
+                except (ImportError, AttributeError) as error:  # an older layout or API
+                    raise SystemExit(
+                        f"--against: {revision!r} lacks what {case!r} needs ({error})"
+                    ) from error
                 for label, run in versions["new"].items():
                     a, b = versions["old"][label](), run()
                     largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))

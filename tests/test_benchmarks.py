@@ -179,3 +179,10 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
     clean = subprocess.run(["git", "-C", str(repo), "diff", "--quiet", "HEAD", "--", "src"]).returncode == 0
     if clean:  # the same code on both sides gives the same numbers
         assert all(float(row[4]) == 0.0 for row in rows if row[4])
+
+
+def test_compare_revision_names_a_revision_it_cannot_use() -> None:
+    from benchmarks import compare_revision
+
+    with pytest.raises(SystemExit, match="is not a commit"):
+        compare_revision.main(["--against", "no-such-revision"])
