@@ -83,15 +83,6 @@ def accumulate_product(total: Tensor | None, x: Tensor, y: Tensor, coefficient: 
     return torch.addcmul(total, x, y, value=coefficient)
 
 
-def inside(ones: Tensor, offset: Offset, scale: int = 1) -> Tensor:
-    """1 where pixel ``(u, v) + offset * scale`` lies inside the image, else 0.
-
-    ``ones`` is a map of ones ``(1, 1, H, W)`` in the working dtype: its zero-filling
-    shift is the mask, one operation.
-    """
-    return shift(ones, offset, scale)
-
-
 def indicator(comparison: Callable[..., Tensor], x: Tensor, threshold: float) -> Tensor:
     """``comparison(x, threshold)`` as 0/1 in the dtype of ``x`` (e.g. ``indicator(torch.gt, x, 0)``).
 
@@ -157,7 +148,7 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     """``exp(-alpha * (g - min_valid g))`` for valid candidates, 0 for the others.
 
     The edge weight of :mod:`depthnormal._edges` for the dissimilarities ``g``;
-    ``valid`` are 0/1 masks in the dtype of ``g``, each broadcastable to it.
+    ``valid`` are 0/1 masks in the dtype of ``g``, all of one shape broadcastable to it.
 
     Subtracting the per-pixel minimum over valid candidates rescales a pixel's
     weights by a common positive factor, which every caller normalizes away, while
@@ -167,8 +158,8 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     """
     with torch.no_grad():
         # All candidates as one stack: each step below is one pass over it, in place.
-        stacked = torch.stack(torch.broadcast_tensors(*dissimilarity, *valid)[: len(dissimilarity)])
-        invalid = torch.stack(torch.broadcast_tensors(*valid)).neg_().add_(1.0)  # 1 - mask, exactly
+        stacked = torch.stack(dissimilarity)
+        invalid = torch.stack(valid).neg_().add_(1.0)  # 1 - mask, exactly; broadcasts to the stack
         # Invalid candidates are lifted far above any valid one before the minimum; a
         # pixel without valid candidates gets a finite minimum and all-zero weights.
         stacked.add_(invalid, alpha=_INVALID)

@@ -96,8 +96,6 @@ from depthnormal.geometry._stencil import (
     Offset,
     check_size_for_dilation,
     image_differences,
-    indicator,
-    inside,
     shift,
     shifted_exp_weights,
 )
@@ -250,8 +248,9 @@ def depth_to_normal(
     pairs = _PAPER_PAIRS + _CORNER_PAIRS if neighbors == 8 else _QUADRANT_PAIRS
     # A neighbor counts where it lies inside the image and, with holes, is valid. The
     # masks are 0/1 in the working dtype and combine by products (see _stencil.indicator).
+    # A zero-filling shift of a map of ones is 1 exactly where the neighbor is inside.
     ones = torch.ones(1, 1, height, width, dtype=dtype, device=device)
-    present = {o: inside(ones, o, dilation) for o in sorted({o for pair in pairs for o in pair})}
+    present = {o: shift(ones, o, dilation) for o in sorted({o for pair in pairs for o in pair})}
     if valid is not None:
         valid_map = valid.to(dtype)
         for o in present:
@@ -290,7 +289,7 @@ def depth_to_normal(
         pair_count = pair_count + mask
     # The masks hold the validity of the pixel itself: a pair implies a valid pixel.
     defined = pair_count > 0
-    defined_map = indicator(torch.gt, pair_count, 0.0)
+    defined_map = defined.to(dtype)
     # n = 0 without pairs: normalize a stand-in (squared + 1 = 1) there, so that neither
     # value nor gradient blows up.
     inv_norm = torch.rsqrt((squared + (1.0 - defined_map)).clamp_min(torch.finfo(dtype).tiny))
