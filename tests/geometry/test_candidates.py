@@ -30,8 +30,8 @@ def test_vector_jacobian_product_is_autograds(neighbors, dilation):
         w[0, :, :2, :2] = 0.0  # pixels without any candidate keep their depth
     upstream = torch.randn(2, 1, 7, 9, generator=g, dtype=torch.float64)
 
-    ratios, _ = candidate_ratios(*leaves[1:], offsets, dilation, 1e-3)
-    plain = _average(leaves[0], ratios, tuple(weights), offsets, dilation)  # autograd's own backward
+    ratios = candidate_ratios(*leaves[1:], offsets, dilation, 1e-3)
+    plain = _average(leaves[0], ratios.ratios, tuple(weights), offsets, dilation)  # autograd's own backward
     reference = torch.autograd.grad((plain * upstream).sum(), leaves)
     refined = candidate_average(*leaves, weights, offsets, dilation, ratios, 1e-3)
     assert torch.equal(refined, plain)
@@ -49,7 +49,7 @@ def test_a_near_parallel_ray_with_zero_weight_gets_no_gradient_and_no_nan():
     weights = [torch.rand(1, 1, 5, 5, generator=g, dtype=torch.float64) for _ in offsets]
     for (du, dv), w in zip(offsets, weights, strict=True):
         w[0, 0, 2 - dv, 2 - du] = 0.0  # its candidates are not used
-    ratios, _ = candidate_ratios(*leaves[1:], offsets, 1, 1e-3)
+    ratios = candidate_ratios(*leaves[1:], offsets, 1, 1e-3)
     refined = candidate_average(*leaves, weights, offsets, 1, ratios, 1e-3)
     grads = torch.autograd.grad(refined.sum(), leaves)
     assert all(bool(torch.isfinite(x).all()) for x in grads)
@@ -64,7 +64,8 @@ def test_a_zero_denominator_with_eps_zero_gets_no_gradient_and_no_nan():
     with torch.no_grad():
         leaves[1][0, 0, 2, 2] = 0.25  # slope_x
         leaves[3][0, 0, 2, 2] = 0.25  # facing: D_o = F - s_x = 0 for o = (1, 0)
-    ratios, usable = candidate_ratios(*leaves[1:], offsets, 1, 0.0)
+    ratios = candidate_ratios(*leaves[1:], offsets, 1, 0.0)
+    usable = ratios.usable
     assert not usable[offsets.index((1, 0))][0, 0, 2, 2]
     # A candidate's weight at its target j = i - o, zero where it is not usable at i.
     weights = [
@@ -82,7 +83,7 @@ def test_second_order_gradients():
     weights = [torch.rand(1, 1, 5, 6, generator=g, dtype=torch.float64) for _ in offsets]
 
     def squared(*x):
-        ratios, _ = candidate_ratios(*x[1:], offsets, 1, 1e-3)
+        ratios = candidate_ratios(*x[1:], offsets, 1, 1e-3)
         return (candidate_average(*x, weights, offsets, 1, ratios, 1e-3) ** 2).sum()
 
     assert torch.autograd.gradgradcheck(squared, tuple(leaves))

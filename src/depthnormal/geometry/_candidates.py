@@ -31,14 +31,16 @@ alike), :math:`\partial L / \partial s_x = F T_a`, :math:`\partial L / \partial 
 F T_b` and :math:`\partial L / \partial F = -(T_a s_x + T_b s_y)`: a handful of passes
 per offset instead of a dozen. :math:`h_o` vanishes wherever the candidate is not
 used (its weight at the target is 0), in particular wherever :math:`|D_o| \le
-\epsilon`, so the backward never divides by a small :math:`D_o`. It keeps the inputs
-and the weights, recomputes the ratios, and is written in differentiable operations,
-so higher-order gradients work too.
+\epsilon`, so the backward never divides by a small :math:`D_o`. It keeps the inputs,
+the weights and the forward's :math:`1 / D_o` (one map per offset: recomputing them
+costs about five passes over the maps per offset, more than reading them back), and
+is written in differentiable operations, so higher-order gradients work too (a graph
+of the backward recomputes the inverses from its inputs).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 from torch import Tensor
@@ -53,20 +55,30 @@ def _denominator(slope_x: Tensor, slope_y: Tensor, facing: Tensor, a: int, b: in
     return accumulate(accumulate(facing, slope_x, -a), slope_y, -b)
 
 
+class CandidateRatios(NamedTuple):
+    """Per offset: ``F / D_o``, whether ``|D_o| > eps`` (0/1), and the ``1 / D_o`` behind the ratio."""
+
+    ratios: list[Tensor]
+    usable: list[Tensor]
+    inverses: list[Tensor]
+
+
 def candidate_ratios(
     slope_x: Tensor, slope_y: Tensor, facing: Tensor, offsets: tuple[Offset, ...], s: int, eps: float
-) -> tuple[list[Tensor], list[Tensor]]:
-    """Per offset, ``F / D_o`` and whether ``|D_o| > eps`` (0/1 in the dtype of the maps).
+) -> CandidateRatios:
+    """Per offset, ``F / D_o``, whether ``|D_o| > eps`` (0/1 in the dtype of the maps), and ``1 / D_o``.
 
-    Where ``|D_o| <= eps`` the ratio is ``F / (D_o + 2 eps + 1)``: finite, never used.
+    Where ``|D_o| <= eps`` the ratio is ``F / (D_o + 2 eps + 1)`` (and the inverse that
+    of the same shifted denominator): finite, never used.
     """
-    ratios, usable = [], []
+    ratios, usable, inverses = [], [], []
     for du, dv in offsets:
         denominator = _denominator(slope_x, slope_y, facing, du * s, dv * s)
         usable.append(indicator(torch.gt, denominator.abs(), eps))
         # |D_o + 2 eps + 1| >= eps + 1 where |D_o| <= eps; D_o itself where it is usable.
-        ratios.append(facing / torch.add(denominator, 1.0 - usable[-1], alpha=2.0 * eps + 1.0))
-    return ratios, usable
+        inverses.append(torch.add(denominator, 1.0 - usable[-1], alpha=2.0 * eps + 1.0).reciprocal_())
+        ratios.append(facing * inverses[-1])
+    return CandidateRatios(ratios, usable, inverses)
 
 
 def weight_total(weights: list[Tensor] | tuple[Tensor, ...]) -> tuple[Tensor, Tensor]:
@@ -100,19 +112,24 @@ class _CandidateAverage(torch.autograd.Function):
         dilation: int,
         eps: float,
         ratios: list[Tensor],
+        inverses: list[Tensor],
         d: Tensor,
         slope_x: Tensor,
         slope_y: Tensor,
         facing: Tensor,
         *weights: Tensor,
     ) -> Tensor:
-        ctx.offsets, ctx.dilation, ctx.eps = offsets, dilation, eps
-        ctx.save_for_backward(d, slope_x, slope_y, facing, *weights)
+        ctx.offsets, ctx.dilation, ctx.eps, ctx.count = offsets, dilation, eps, len(weights)
+        ctx.save_for_backward(d, slope_x, slope_y, facing, *weights, *inverses)
         return _average(d, ratios, weights, offsets, dilation)
 
     @staticmethod
     def backward(ctx: Any, grad: Tensor) -> tuple[Tensor | None, ...]:
-        d, slope_x, slope_y, facing, *weights = ctx.saved_tensors
+        d, slope_x, slope_y, facing, *saved = ctx.saved_tensors
+        weights, inverses = saved[: ctx.count], saved[ctx.count :]
+        # The forward's inverses are constants: a graph of this backward (higher-order
+        # gradients) recomputes them from the slopes and F instead.
+        recompute = torch.is_grad_enabled()
         s = ctx.dilation
         floor = max(ctx.eps, torch.finfo(d.dtype).tiny)
         no_candidate, total = weight_total(weights)
@@ -121,15 +138,16 @@ class _CandidateAverage(torch.autograd.Function):
         # With q_o = h_o / D_o and r_o = q_o / D_o, the sums over o factor:
         # dL/dD += F sum q_o, t_o = D r_o, so sum t_o a = D T_a and sum t_o b = D T_b.
         q_sum = t_a = t_b = None
-        for (du, dv), w in zip(ctx.offsets, weights, strict=True):
+        for (du, dv), w, inverse in zip(ctx.offsets, weights, inverses, strict=True):
             a, b = du * s, dv * s
             back = shift(w * per_weight, (-du, -dv), s)  # h_o at the source pixel
-            # Where back is not 0, |D_o| > eps held in the forward, so the clamp keeps D_o
-            # as it was; elsewhere it only keeps 1 / D_o finite (and back * (1 / D_o) = 0).
-            # Cheaper than selecting on back != 0: a comparison and a select cost about
-            # three arithmetic passes each.
-            denominator = _denominator(slope_x, slope_y, facing, a, b)
-            inverse = torch.reciprocal(torch.copysign(denominator.abs().clamp(min=floor), denominator))
+            # Where back is not 0, |D_o| > eps held in the forward, so the inverse is
+            # 1 / D_o; elsewhere it only has to be finite (and back * inverse = 0).
+            if recompute:
+                # The clamp keeps D_o as it was where it is used. Cheaper than selecting
+                # on back != 0: a comparison and a select cost about three passes each.
+                denominator = _denominator(slope_x, slope_y, facing, a, b)
+                inverse = torch.reciprocal(torch.copysign(denominator.abs().clamp(min=floor), denominator))
             q = back * inverse
             q_sum = accumulate(q_sum, q)
             r = q * inverse
@@ -141,7 +159,7 @@ class _CandidateAverage(torch.autograd.Function):
         t_a, t_b = t_a * d, t_b * d
         grad_facing = -(t_a * slope_x + t_b * slope_y)
         grad_slope_x, grad_slope_y = t_a * facing, t_b * facing
-        options: tuple[None, ...] = (None, None, None, None)  # offsets, dilation, eps, ratios
+        options: tuple[None, ...] = (None,) * 5  # offsets, dilation, eps, ratios, inverses
         return (*options, grad_d, grad_slope_x, grad_slope_y, grad_facing, *([None] * len(weights)))
 
 
@@ -153,19 +171,27 @@ def candidate_average(
     weights: list[Tensor],
     offsets: tuple[Offset, ...],
     dilation: int,
-    ratios: list[Tensor],
+    ratios: CandidateRatios,
     eps: float,
 ) -> Tensor:
     """The refined depth ``(B, 1, H, W)``; gradients flow to ``d``, the slopes and ``facing``.
 
     ``weights`` (one per offset, at the target pixel, zero for unusable candidates)
     are constants; ``ratios`` are :func:`candidate_ratios` of the slopes and ``facing``, as
-    the caller computed them to find the usable candidates with ``eps`` (the backward
-    recomputes what it needs).
+    the caller computed them to find the usable candidates with ``eps``. The backward
+    keeps their inverses (one map per offset) rather than recomputing them.
     """
     detached = (w.detach() for w in weights)
-    ratios = [r.detach() for r in ratios]
     refined: Tensor = _CandidateAverage.apply(
-        offsets, dilation, eps, ratios, d, slope_x, slope_y, facing, *detached
+        offsets,
+        dilation,
+        eps,
+        [r.detach() for r in ratios.ratios],
+        [v.detach() for v in ratios.inverses],
+        d,
+        slope_x,
+        slope_y,
+        facing,
+        *detached,
     )
     return refined

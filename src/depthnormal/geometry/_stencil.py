@@ -157,22 +157,31 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     image guide only).
     """
     with torch.no_grad():
-        # All candidates as one stack: each step below is one pass over it, in place.
-        stacked = torch.stack(dissimilarity)
-        invalid = torch.stack(valid).neg_().add_(1.0)  # 1 - mask, exactly; broadcasts to the stack
-        # Invalid candidates are lifted far above any valid one before the minimum; a
-        # pixel without valid candidates gets a finite minimum and all-zero weights.
-        stacked.add_(invalid, alpha=_INVALID)
-        # stack + amin: inductor fuses it far better than a chain of torch.minimum.
-        lowest = stacked.amin(dim=0)
         if torch.compiler.is_compiling():
-            # One weight per candidate, which the compiler fuses into its consumers; the
-            # stack updated in place (below) is the cheaper form only in eager mode.
+            # Each candidate lifted, one weight per candidate, which the compiler fuses
+            # into its consumers; the stack updated in place (below) is the cheaper form
+            # only in eager mode. stack + amin: inductor fuses it far better than a chain
+            # of torch.minimum.
+            pairs = zip(dissimilarity, valid, strict=True)
+            lifted = [torch.add(g, 1.0 - m, alpha=_INVALID) for g, m in pairs]
+            lowest = torch.stack(lifted).amin(dim=0)
             # The lifted values: never below the minimum, so no exponent is positive.
             return [
-                edge_weight(lifted - lowest, alpha, max_exponent=_MAX_EXPONENT) * m
-                for lifted, m in zip(stacked.unbind(0), valid, strict=True)
+                edge_weight(g - lowest, alpha, max_exponent=_MAX_EXPONENT) * m
+                for g, m in zip(lifted, valid, strict=True)
             ]
+        # Eager: all candidates in one stack, each step below one pass over it, in place.
+        # Invalid candidates are lifted far above any valid one before the minimum, each
+        # written straight into the stack; a pixel without valid candidates gets a finite
+        # minimum and all-zero weights.
+        g0 = dissimilarity[0]
+        stacked = g0.new_empty((len(dissimilarity), *g0.shape))
+        for g, m, row in zip(dissimilarity, valid, stacked.unbind(0), strict=True):
+            torch.add(g, 1.0 - m, alpha=_INVALID, out=row)
+        lowest = stacked.amin(dim=0)
         weights = edge_weight(stacked.sub_(lowest), alpha, max_exponent=_MAX_EXPONENT, in_place=True)
-        # w - w (1 - mask): w where valid, exactly 0 elsewhere.
-        return list(weights.addcmul_(weights, invalid, value=-1.0).unbind(0))
+        # w * mask: w where valid, exactly 0 elsewhere.
+        rows = weights.unbind(0)
+        for w, m in zip(rows, valid, strict=True):
+            w.mul_(m)
+        return list(rows)

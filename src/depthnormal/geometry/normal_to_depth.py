@@ -36,8 +36,9 @@ exactly where the input is; holes are 0 in the output depth.
 Gradients reach :math:`D_o` both directly and, when ``normals`` was computed from
 it (e.g. by :func:`~depthnormal.geometry.depth_to_normal`), through :math:`N`;
 ``detach_normals=True`` cuts the second path. The backward of the weighted average is
-written out by hand (private module ``_candidates``): it keeps the inputs and the
-weights and recomputes the ratios, where autograd would keep every candidate.
+written out by hand (private module ``_candidates``): it keeps the inputs, the
+weights and the inverse denominators behind the ratios, where autograd would keep
+every candidate.
 """
 
 from __future__ import annotations
@@ -273,15 +274,15 @@ def normal_to_depth(
         # candidates invalid. The masks are 0/1 in the working dtype and combine by
         # products (see _stencil.indicator).
         # N(i).r(i) / N(i).r(j), and whether the ray meets the plane well away from parallel.
-        ratios, usable = candidate_ratios(slope_x, slope_y, facing, offsets, dilation, eps)
+        ratios = candidate_ratios(slope_x, slope_y, facing, offsets, dilation, eps)
         valid_map = None if valid is None else valid.to(dtype)
-        for (du, dv), ratio, meets in zip(offsets, ratios, usable, strict=True):
+        for (du, dv), ratio, meets in zip(offsets, ratios.ratios, ratios.usable, strict=True):
             ok = meets * indicator(torch.ge, ratio, lo) * indicator(torch.le, ratio, hi)
             if valid_map is not None:
                 ok = ok * valid_map
             received = shift(ok, (du, dv), dilation)
             candidate_valid.append(received if valid_map is None else received * valid_map)
-        del usable  # the masks at the source pixels: no longer needed
+        ratios.usable.clear()  # the masks at the source pixels: no longer needed
 
     if image is not None and alpha > 0:
         differences = image_differences(image.to(dtype), offsets, dilation)
