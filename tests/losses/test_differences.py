@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from depthnormal.losses._differences import absolute_differences
+from depthnormal.losses._differences import absolute_differences, weighted_absolute_differences
 
 
 def sliced(x):
@@ -59,3 +59,50 @@ def test_second_order_gradients():
 
     assert torch.autograd.gradcheck(loss, (x,))
     assert torch.autograd.gradgradcheck(loss, (x,))
+
+
+def _weighted_reference(x, weight_x, weight_y):
+    along_x, along_y = sliced(x)
+    return (along_x * weight_x).sum() + (along_y * weight_y).sum()
+
+
+@pytest.mark.parametrize("shape", [(2, 1, 5, 7), (1, 3, 2, 2), (3, 4, 6, 3)])
+def test_weighted_sum_and_its_gradients_are_autograds(shape):
+    g = torch.Generator().manual_seed(10 + sum(shape))
+    b, _, h, w = shape
+    x = torch.randn(shape, generator=g, dtype=torch.float64, requires_grad=True)
+    weight_x = torch.rand(b, 1, h, w - 1, generator=g, dtype=torch.float64, requires_grad=True)
+    weight_y = torch.rand(b, 1, h - 1, w, generator=g, dtype=torch.float64, requires_grad=True)
+    leaves = (x, weight_x, weight_y)
+    got, expected = weighted_absolute_differences(*leaves), _weighted_reference(*leaves)
+    torch.testing.assert_close(got, expected, rtol=1e-13, atol=0.0)
+    for a, b_ in zip(torch.autograd.grad(got, leaves), torch.autograd.grad(expected, leaves), strict=True):
+        torch.testing.assert_close(a, b_, rtol=1e-12, atol=1e-12)
+
+
+def test_weighted_sum_with_constant_and_scalar_weights():
+    g = torch.Generator().manual_seed(4)
+    x = torch.randn(2, 3, 4, 5, generator=g, dtype=torch.float64, requires_grad=True)
+    weight_x = torch.rand(2, 1, 4, 4, generator=g, dtype=torch.float64)  # no gradient wanted
+    weight_y = torch.tensor(0.25, dtype=torch.float64)  # broadcast over the map
+    got = weighted_absolute_differences(x, weight_x, weight_y)
+    expected = _weighted_reference(x, weight_x, weight_y)
+    torch.testing.assert_close(got, expected, rtol=1e-13, atol=0.0)
+    (a,), (b,) = torch.autograd.grad(got, x), torch.autograd.grad(expected, x)
+    torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+    assert torch.autograd.gradcheck(
+        lambda v: weighted_absolute_differences(v, weight_x, weight_y), (x.detach().requires_grad_(),)
+    )
+
+
+def test_weighted_sum_second_order_gradients():
+    g = torch.Generator().manual_seed(6)
+    x = torch.randn(1, 2, 4, 5, generator=g, dtype=torch.float64, requires_grad=True)
+    weight_x = torch.rand(1, 1, 4, 4, generator=g, dtype=torch.float64, requires_grad=True)
+    weight_y = torch.rand(1, 1, 3, 5, generator=g, dtype=torch.float64, requires_grad=True)
+
+    def loss(*leaves):
+        return weighted_absolute_differences(*leaves) ** 2
+
+    assert torch.autograd.gradcheck(loss, (x, weight_x, weight_y))
+    assert torch.autograd.gradgradcheck(loss, (x, weight_x, weight_y))

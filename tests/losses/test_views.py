@@ -194,3 +194,39 @@ def test_options_reach_the_train_command():
     assert config.objective.min_reprojection
     assert not ObjectiveConfig().automask
     assert not ObjectiveConfig().min_reprojection
+
+
+def test_view_mean_weights_give_each_views_mean_and_leave_a_float_mask_alone():
+    from depthnormal.losses._views import sum_of_view_means, view_mean_weights
+
+    g = torch.Generator().manual_seed(2)
+    b, s, h, w = 3, 2, 4, 5
+    values = torch.rand(b * s, 1, h, w, generator=g, dtype=torch.float64)
+    weight = torch.rand(b * s, 1, h, w, generator=g, dtype=torch.float64, requires_grad=True)
+    valid = torch.rand(b * s, 1, h, w, generator=g) > 0.4
+    valid[1::s] = False  # view 1 has no valid pixel anywhere: it contributes 0
+    expected = sum(
+        (values[v::s] * weight[v::s])[valid[v::s]].sum() / valid[v::s].sum()
+        for v in range(s)
+        if valid[v::s].any()
+    )
+    as_float = valid.double()
+    for mask in (valid, as_float):
+        shares = view_mean_weights(weight, mask, s, values)
+        torch.testing.assert_close((values * shares).sum(), expected, rtol=1e-14, atol=0.0)
+        torch.testing.assert_close(sum_of_view_means(values, weight, mask, s), expected, rtol=1e-14, atol=0.0)
+    assert torch.equal(as_float, valid.double())  # the caller's 0/1 map is not overwritten
+    (grad,) = torch.autograd.grad(sum_of_view_means(values, weight, valid, s), weight)
+    torch.testing.assert_close(
+        grad, values * valid / valid[0::s].sum() * (torch.arange(b * s) % s == 0).view(-1, 1, 1, 1)
+    )
+    # Without a mask every pixel counts: S / numel each, a scalar without weights.
+    plain = view_mean_weights(None, None, s, values)
+    assert plain.dim() == 0
+    assert float(plain) == s / values.numel()
+    torch.testing.assert_close(
+        sum_of_view_means(values, None, None, s),
+        sum(values[v::s].mean() for v in range(s)),
+        rtol=1e-14,
+        atol=0.0,
+    )

@@ -9,14 +9,23 @@ For ``x`` ``(B, C, H, W)`` the two maps
 
 ``(B, 1, H, W - 1)`` and ``(B, 1, H - 1, W)``, are the penalties of the first-order
 smoothness term and of gradient matching. Autograd would keep both difference maps
-and, for the backward, fill a zero map of ``x``'s size for each of the four slices and
-add them up. The vector-Jacobian product is short: with :math:`t_x = \mathrm{sign}(
-x(u + 1) - x(u))\, \bar g_x / C` (:math:`\bar g_x` the incoming gradient), ``x``
-receives :math:`+t_x` at :math:`u + 1` and :math:`-t_x` at :math:`u`, and alike along
-y. The backward keeps only ``x``, recomputes the signs and accumulates the four
-contributions in one map. It is written in differentiable operations, so
+and their absolute values and, for the backward, fill a zero map of ``x``'s size for
+each of the four slices and add them up. The vector-Jacobian product is short: with
+:math:`t_x = \mathrm{sign}(x(u + 1) - x(u))\, \bar g_x / C` (:math:`\bar g_x` the
+incoming gradient), ``x`` receives :math:`+t_x` at :math:`u + 1` and :math:`-t_x` at
+:math:`u`, and alike along y. The backward reads the signs off the forward's
+differences and accumulates the four contributions in one map. It is written in differentiable operations, so
 higher-order gradients work too (they vanish almost everywhere, as those of
 :math:`|\cdot|` do).
+
+Where a loss only needs a weighted sum of the two maps (a mean, a masked mean per
+source view), :func:`weighted_absolute_differences` returns that sum,
+:math:`\sum_u c_x(u)\, g_x(u) + \sum_u c_y(u)\, g_y(u)`, with coefficient maps
+:math:`c_x, c_y` (e.g. edge weights over a count, or explainability weights over a
+view's valid pixels), in one autograd node: neither the maps :math:`g_x, g_y` nor
+their products with the coefficients are kept, the backward to ``x`` is the one above
+with :math:`\bar g_x = \bar L\, c_x`, and a coefficient map that needs a gradient
+gets :math:`\bar L\, g_x`, recomputed.
 """
 
 from __future__ import annotations
@@ -35,31 +44,82 @@ def _steps(x: Tensor) -> tuple[Tensor, Tensor]:
     return x[..., 1:] - x[..., :-1], x[..., 1:, :] - x[..., :-1, :]
 
 
+def _signed(ctx: Any, coefficients: tuple[Tensor, Tensor]) -> tuple[Tensor, Tensor]:
+    """``sign(step) * c`` per direction, from the forward's steps or, for a graph, from ``x``."""
+    x, step_x, step_y = ctx.saved_tensors[:3]
+    if torch.is_grad_enabled():  # a graph of the backward: recomputed from x, no in-place updates
+        step_x, step_y = _steps(x)
+        return torch.sign(step_x) * coefficients[0], torch.sign(step_y) * coefficients[1]
+    # The signs are fresh tensors: their products may overwrite them.
+    return torch.sign(step_x).mul_(coefficients[0]), torch.sign(step_y).mul_(coefficients[1])
+
+
+def _accumulate_adjoint(along_x: Tensor, along_y: Tensor) -> Tensor:
+    """The map receiving ``+t`` at the far pixel and ``-t`` at the near pixel of each difference."""
+    if torch.is_grad_enabled() or torch.compiler.is_compiling():
+        # A graph of the backward: differentiable updates of a padded copy (and no
+        # strided out= buffers, which torch.compile does not trace).
+        grad = F.pad(along_x, (1, 0))
+        grad[..., :-1] -= along_x
+    else:  # columns written once: t(u - 1) - t(u) inside, -t(0) and t(W - 2) at the ends
+        b, c, h, w_minus_1 = along_x.shape
+        grad = along_x.new_empty((b, c, h, w_minus_1 + 1))
+        torch.sub(along_x[..., :-1], along_x[..., 1:], out=grad[..., 1:-1])
+        torch.neg(along_x[..., 0], out=grad[..., 0])
+        grad[..., -1] = along_x[..., -1]
+    grad[..., 1:, :] += along_y
+    grad[..., :-1, :] -= along_y
+    return grad
+
+
 class _AbsoluteDifferences(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, x: Tensor) -> tuple[Tensor, Tensor]:
-        ctx.save_for_backward(x)
         step_x, step_y = _steps(x)
-        # The differences are fresh tensors: their absolute values may overwrite them.
-        return step_x.abs_().mean(dim=1, keepdim=True), step_y.abs_().mean(dim=1, keepdim=True)
+        # The steps are kept for their signs (reading them back is cheaper than
+        # recomputing them); x for a graph of the backward.
+        ctx.save_for_backward(x, step_x, step_y)
+        return step_x.abs().mean(dim=1, keepdim=True), step_y.abs().mean(dim=1, keepdim=True)
 
     @staticmethod
     def backward(ctx: Any, grad_x: Tensor, grad_y: Tensor) -> Tensor:
-        (x,) = ctx.saved_tensors
-        channels = x.shape[1]
+        channels = ctx.saved_tensors[0].shape[1]
+        return _accumulate_adjoint(*_signed(ctx, (grad_x / channels, grad_y / channels)))
+
+
+class _WeightedAbsoluteDifferences(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx: Any, x: Tensor, weight_x: Tensor, weight_y: Tensor) -> Tensor:
         step_x, step_y = _steps(x)
-        if torch.is_grad_enabled():  # a graph of the backward: no in-place updates
-            along_x = torch.sign(step_x) * (grad_x / channels)
-            along_y = torch.sign(step_y) * (grad_y / channels)
-        else:  # the differences are fresh: their signs and products may overwrite them
-            along_x = step_x.sign_().mul_(grad_x / channels)
-            along_y = step_y.sign_().mul_(grad_y / channels)
-        # +t at the far pixel of each difference, -t at its near pixel.
-        grad = F.pad(along_x, (1, 0))
-        grad[..., :-1] -= along_x
-        grad[..., 1:, :] += along_y
-        grad[..., :-1, :] -= along_y
-        return grad
+        ctx.save_for_backward(x, step_x, step_y, weight_x, weight_y)
+        # Channel sums: the 1 / C of the channel mean is applied to the two totals.
+        along_x = step_x.abs().sum(dim=1, keepdim=True).mul_(weight_x).sum()
+        along_y = step_y.abs().sum(dim=1, keepdim=True).mul_(weight_y).sum()
+        return (along_x + along_y) / x.shape[1]
+
+    @staticmethod
+    def backward(ctx: Any, grad: Tensor) -> tuple[Tensor | None, ...]:
+        x, step_x, step_y, weight_x, weight_y = ctx.saved_tensors
+        scale = grad / x.shape[1]
+        weight_grads: list[Tensor | None] = [None, None]
+        if any(ctx.needs_input_grad[1:]):
+            steps = _steps(x) if torch.is_grad_enabled() else (step_x, step_y)
+            for i, (step, weight) in enumerate(zip(steps, (weight_x, weight_y), strict=True)):
+                if ctx.needs_input_grad[1 + i]:  # d total / d weight: the channel-mean map
+                    weight_grads[i] = (step.abs().sum(dim=1, keepdim=True) * scale).sum_to_size(weight.shape)
+        grad_x = None
+        if ctx.needs_input_grad[0]:
+            grad_x = _accumulate_adjoint(*_signed(ctx, (weight_x * scale, weight_y * scale)))
+        return grad_x, weight_grads[0], weight_grads[1]
+
+
+def weighted_absolute_differences(x: Tensor, weight_x: Tensor, weight_y: Tensor) -> Tensor:
+    """``sum(weight_x * g_x) + sum(weight_y * g_y)`` of :func:`absolute_differences`' maps, a scalar.
+
+    The weights have the maps' shapes, ``(B, 1, H, W - 1)`` and ``(B, 1, H - 1, W)``,
+    or broadcast to them (e.g. a scalar tensor); gradients flow to them too.
+    """
+    return _WeightedAbsoluteDifferences.apply(x, weight_x, weight_y)
 
 
 def absolute_differences(x: Tensor) -> tuple[Tensor, Tensor]:

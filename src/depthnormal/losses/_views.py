@@ -29,8 +29,6 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from depthnormal.losses._reduce import masked_reduce
-
 __all__: list[str] = []
 
 
@@ -39,20 +37,36 @@ def _per_view(values: Tensor, n_src: int) -> Tensor:
     return values.unflatten(0, (-1, n_src)).squeeze(2)
 
 
+def view_mean_weights(weight: Tensor | None, valid: Tensor | None, n_src: int, like: Tensor) -> Tensor:
+    """Per pixel, its share in the sum over views of each view's mean weighted value.
+
+    ``weight * valid / |V_s|`` for a pixel of view ``s`` with ``|V_s|`` valid pixels
+    (``(B * S, 1, h, w)``; a view without valid pixels gets 0), so that the sum over
+    views of the means of a map ``values`` is ``(values * shares).sum()``. ``valid`` is
+    bool or 0/1; without it every pixel counts, and ``like`` (any ``(B * S, C, h, w)``
+    tensor) gives the pixels' number and the dtype; without either, a scalar.
+    Gradients flow to ``weight``.
+    """
+    if valid is None:
+        share = n_src / (like.shape[0] * like.shape[-2] * like.shape[-1])  # per view: numel / S
+        return like.new_full((), share) if weight is None else weight.to(like.dtype) * share
+    kept = valid.to(like.dtype)
+    counts = _per_view(kept, n_src).sum(dim=(0, 2, 3))
+    per_row = counts.clamp_min(1.0).reciprocal().repeat(kept.shape[0] // n_src).view(-1, 1, 1, 1)
+    # A cast is a fresh map that the shares may overwrite; a given 0/1 map is not.
+    shares = kept.mul_(per_row) if valid.dtype == torch.bool else kept * per_row
+    return shares if weight is None else shares * weight.to(like.dtype)
+
+
 def sum_of_view_means(values: Tensor, weight: Tensor | None, valid: Tensor | None, n_src: int) -> Tensor:
     """Sum over source views of each view's mean weighted value over its valid pixels.
 
     ``values``, ``weight`` and ``valid`` are ``(B * S, 1, h, w)`` (the last two may be
     None, as in :func:`~depthnormal.losses._reduce.masked_reduce`). A view without valid
-    pixels contributes 0.
+    pixels contributes 0. Invalid pixels are weighted by 0 rather than selected out:
+    their values must be finite.
     """
-    errors = masked_reduce(values, weight, valid, "none")
-    per_view = errors.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4))
-    if valid is None:
-        counts = per_view.new_tensor(float(errors.numel() // n_src))
-    else:
-        counts = valid.unflatten(0, (-1, n_src)).sum(dim=(0, 2, 3, 4)).to(per_view.dtype)
-    return (per_view / counts.clamp_min(1.0)).sum()
+    return (values * view_mean_weights(weight, valid, n_src, values)).sum()
 
 
 def _lowest(values: Tensor, valid: Tensor | None, n_src: int) -> tuple[Tensor, Tensor | None]:

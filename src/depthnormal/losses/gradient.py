@@ -14,8 +14,9 @@ from torch import Tensor, nn
 
 from depthnormal._checks import check_choice, check_like, check_map, check_mask
 from depthnormal._dtype import exact_under_autocast, working_dtype
-from depthnormal.losses._differences import absolute_differences
+from depthnormal.losses._differences import absolute_differences, weighted_absolute_differences
 from depthnormal.losses._reduce import REDUCTIONS, Reduction, masked_reduce
+from depthnormal.losses._views import view_mean_weights
 
 __all__ = ["GradientMatchingLoss", "gradient_matching_loss"]
 
@@ -92,6 +93,28 @@ def _direction_differences(
             v = vb.narrow(dim, 0, n - 1) & vb.narrow(dim, 1, n - 1)
         out.append((diff, m, v))
     return out
+
+
+def _sum_of_view_means(
+    prediction: Tensor, target: Tensor, weight: Tensor | None, valid: Tensor | None, n_src: int
+) -> Tensor:
+    """The objective's gradient term: per source view, the ``"mean"`` loss; summed over views.
+
+    Rows ``b * S + s`` as in :mod:`~depthnormal.losses._views`; the same numbers as
+    the sum over views of :func:`gradient_matching_loss` of each view, in one autograd
+    node for both directions (:func:`~depthnormal.losses._differences.weighted_absolute_differences`).
+    """
+    dtype = working_dtype(prediction.dtype, target.dtype)
+    residual = prediction.to(dtype) - target.to(dtype)
+    kept = None if valid is None else valid.to(dtype)
+    shares = []
+    for dim in (-1, -2):
+        n = residual.shape[dim]
+        m = None if weight is None else weight.narrow(dim, 0, n - 1)
+        # A difference is valid where both of its pixels are.
+        v = None if kept is None else kept.narrow(dim, 0, n - 1) * kept.narrow(dim, 1, n - 1)
+        shares.append(view_mean_weights(m, v, n_src, residual.narrow(dim, 0, n - 1)))
+    return weighted_absolute_differences(residual, shares[0], shares[1])
 
 
 class GradientMatchingLoss(nn.Module):

@@ -58,7 +58,7 @@ from depthnormal.geometry.normal_to_depth import normal_to_depth
 from depthnormal.geometry.warp import inverse_warp
 from depthnormal.losses._views import automask, sum_of_view_means, sum_of_view_minima
 from depthnormal.losses.explainability import explainability_loss
-from depthnormal.losses.gradient import _direction_differences
+from depthnormal.losses.gradient import _sum_of_view_means as _gradient_view_means
 from depthnormal.losses.photometric import _photometric_error
 from depthnormal.losses.smoothness import DEFAULT_SMOOTHNESS_ALPHA, smoothness_loss
 
@@ -327,9 +327,7 @@ class DepthNormalLoss(nn.Module):
             if cfg.depth_normal and cfg.lambda_g > 0:
                 # Batched like the photometric term: per source view, the mean over its
                 # valid differences along x plus that along y (gradient_matching_loss).
-                gradient = zero
-                for diff, m, v in _direction_differences(warped, images, weights, kept):
-                    gradient = gradient + sum_of_view_means(diff, m, v, n_src)
+                gradient = _gradient_view_means(warped, images, weights, kept, n_src)
                 terms["gradient"] = terms["gradient"] + cfg.lambda_g * gradient.to(warped.dtype)
             decay = 2.0**level if cfg.scale_decay else 1.0
             smoothed = 1.0 / warp_depth if cfg.smooth_disparity else warp_depth

@@ -38,7 +38,7 @@ from torch import Tensor, nn
 from depthnormal._checks import check_alpha, check_choice, check_like, check_map
 from depthnormal._dtype import exact_under_autocast, working_dtype
 from depthnormal._edges import color_difference, edge_weight
-from depthnormal.losses._differences import absolute_differences
+from depthnormal.losses._differences import absolute_differences, weighted_absolute_differences
 from depthnormal.losses._reduce import REDUCTIONS, Reduction
 
 __all__ = ["SmoothnessLoss", "smoothness_loss"]
@@ -78,6 +78,20 @@ def _mixed_edge_weight(image: Tensor | None, alpha: float) -> Tensor | None:
         torch.maximum(step_y[..., 1:], step_y[..., :-1]),
     )
     return edge_weight(step, alpha)
+
+
+def _first_order_total(values: Tensor, image: Tensor | None, alpha: float, reduction: Reduction) -> Tensor:
+    """The ``"mean"`` or ``"sum"`` first-order smoothness: both directions' weighted sums at once."""
+    b, _, h, w = values.shape
+    coefficients = []
+    for dim, count in ((-1, b * h * (w - 1)), (-2, b * (h - 1) * w)):
+        weight = _edge_weight(image, dim, 1, alpha)
+        scale = 1.0 / count if reduction == "mean" else 1.0
+        if weight is None:
+            coefficients.append(values.new_full((), scale))
+        else:
+            coefficients.append(weight.mul_(scale) if scale != 1.0 else weight)
+    return weighted_absolute_differences(values, coefficients[0], coefficients[1])
 
 
 @exact_under_autocast
@@ -133,19 +147,23 @@ def smoothness_loss(
         )
     given = values.dtype
     values = values.to(working_dtype(given))
+    guide = None if image is None else image.to(values.dtype)
+    if order == 1 and reduction != "none":
+        # The weighted sum in one node with a short backward (losses._differences).
+        return _first_order_total(values, guide, alpha, reduction).to(given)
     if order == 1:  # along x and y in one pass, with a short backward (losses._differences)
         penalties = list(absolute_differences(values))
     else:
         penalties = [_second_differences(values, dim).abs().mean(dim=1, keepdim=True) for dim in (-1, -2)]
     terms = []
     for dim, penalty in zip((-1, -2), penalties, strict=True):
-        weight = _edge_weight(None if image is None else image.to(values.dtype), dim, order, alpha)
+        weight = _edge_weight(guide, dim, order, alpha)
         terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
     if mixed:
         # d/dx d/dy and d/dy d/dx of forward differences are the same numbers; SfMLearner
         # averages both, so the block's difference counts twice.
         penalty = 2 * _mixed_differences(values).abs().mean(dim=1, keepdim=True)
-        weight = _mixed_edge_weight(None if image is None else image.to(values.dtype), alpha)
+        weight = _mixed_edge_weight(guide, alpha)
         terms.append(penalty if weight is None else penalty * weight.to(penalty.dtype))
     if reduction != "none":
         reduce = Tensor.mean if reduction == "mean" else Tensor.sum
