@@ -4,6 +4,7 @@ Usage::
 
     python -m benchmarks.bench_objective              # B=4, 128x416, 2 sources, 4 scales
     python -m benchmarks.bench_objective --no-compile
+    python -m benchmarks.bench_objective --no-compile --keep-freed-memory  # memory kept as the CLI keeps it
     python -m benchmarks.bench_objective --no-compile --extensions --ssim-weight 0.85 --height 96 --width 128
 
 Prints median forward and forward+backward times (ms) of ``inverse_warp`` and of
@@ -42,6 +43,7 @@ import torch
 from benchmarks.harness import machine, markdown_table, median_ms, size_parser
 from depthnormal import disable_checks, inverse_warp, pose_vec_to_matrix
 from depthnormal.losses import DepthNormalLoss, ObjectiveConfig
+from depthnormal.sfm.allocator import keep_freed_memory
 
 
 def make_inputs(batch: int, height: int, width: int, scales: int, sources: int, seed: int = 0):
@@ -73,7 +75,14 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="also time Eq. 7 and Eq. 9 with the automask, and with the automask and the per-pixel minimum",
     )
+    parser.add_argument(
+        "--keep-freed-memory",
+        action="store_true",
+        help="call depthnormal.sfm.allocator.keep_freed_memory() first, as the depthnormal command does",
+    )
     args = parser.parse_args(argv)
+    if args.keep_freed_memory and not keep_freed_memory():
+        parser.error("--keep-freed-memory needs Linux with glibc")
 
     target, src, depths, vec, logits, K = make_inputs(
         args.batch, args.height, args.width, args.scales, args.sources

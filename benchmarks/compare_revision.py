@@ -12,7 +12,10 @@ temporary folder as a package of another name, imports it beside the working tre
 ``depthnormal`` and times the same cases of both in interleaved rounds: in each round
 every case of both versions runs a few times in turn and keeps its fastest run; the
 table gives the median over rounds and the ratio working tree / revision of those
-medians. It also prints the largest difference between the two versions' outputs and
+medians, and the median over rounds of each round's own ratio with a 95 % bootstrap
+interval (a round runs both versions within a second or two, so its ratio cancels
+most of the drift; an interval that contains 1 is no measured change). It also
+prints the largest difference between the two versions' outputs and
 gradients, so that a speed-up that changes the numbers is seen.
 
 Cases (forward + backward, gradients to the depths as in training):
@@ -25,13 +28,18 @@ Cases (forward + backward, gradients to the depths as in training):
   difference).
 
 ``--compile`` compiles the layers' cases of both versions (``torch.compile``, one
-graph each; the compilation is not timed) and leaves the objective eager.
+graph each; the compilation is not timed) and leaves the objective eager. The
+training step runs the objective with the value checks off and the freed memory kept
+(:func:`depthnormal.sfm.allocator.keep_freed_memory`, as the ``depthnormal`` command
+does): ``--checks-off`` and ``--keep-freed-memory`` time it so.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import io
+import random
 import re
 import statistics
 import subprocess
@@ -49,6 +57,7 @@ import torch
 import depthnormal
 from benchmarks.bench_objective import make_inputs
 from benchmarks.harness import machine, markdown_table, size_parser
+from depthnormal.sfm.allocator import keep_freed_memory
 
 CASES = ("layers", "objective")
 _REPO = Path(__file__).resolve().parents[1]
@@ -101,7 +110,7 @@ def _inputs(batch: int, height: int, width: int) -> _Inputs:
 
 
 def _cases(
-    lib: ModuleType, case: str, x: _Inputs, compiled: bool
+    lib: ModuleType, case: str, x: _Inputs, compiled: bool, checks_off: bool = False
 ) -> dict[str, Callable[[], list[torch.Tensor]]]:
     """Named runs of one version; each returns its outputs and gradients (detached)."""
     depth, target, K = x.depths[0], x.target, x.K
@@ -140,9 +149,10 @@ def _cases(
         loss = losses.DepthNormalLoss(losses.ObjectiveConfig(depth_normal=depth_normal))
 
         def run() -> list[torch.Tensor]:
-            poses = lib.pose_vec_to_matrix(x.vec, "euler")
-            total, _ = loss(target, x.sources, x.depths, poses, K, x.logits)
-            return grads(total, leaves)
+            with lib.disable_checks() if checks_off else contextlib.nullcontext():
+                poses = lib.pose_vec_to_matrix(x.vec, "euler")
+                total, _ = loss(target, x.sources, x.depths, poses, K, x.logits)
+                return grads(total, leaves)
 
         return run
 
@@ -153,11 +163,13 @@ def _interleaved(
     versions: dict[str, dict[str, Callable[[], list[torch.Tensor]]]], rounds: int, runs: int
 ) -> dict[tuple[str, str], list[float]]:
     """Per ``(version, case)``, the fastest of ``runs`` runs (ms) in each round."""
-    # Case by case, the revision's run and then the working tree's, so drift hits both alike.
+    # Case by case, one version's runs and then the other's, so drift hits both alike;
+    # which goes first alternates between rounds.
     labels = list(next(iter(versions.values())))
     times: dict[tuple[str, str], list[float]] = {(v, c): [] for c in labels for v in versions}
-    for _ in range(rounds):
-        for version, case in times:
+    for index in range(rounds):
+        order = list(versions) if index % 2 == 0 else list(reversed(versions))
+        for version, case in ((v, c) for c in labels for v in order):
             best = float("inf")
             for _ in range(runs):
                 start = time.perf_counter()
@@ -165,6 +177,21 @@ def _interleaved(
                 best = min(best, time.perf_counter() - start)
             times[(version, case)].append(1e3 * best)
     return times
+
+
+def paired_ratio(before: list[float], after: list[float], resamples: int = 2000) -> str:
+    """The median over rounds of ``after / before`` of the same round, with a 95 % bootstrap interval.
+
+    Rounds pair the two versions in time, so their ratio cancels the drift that moves
+    both; the interval is the percentile bootstrap of that median (fixed seed).
+    """
+    ratios = [a / b for b, a in zip(before, after, strict=True) if b > 0]
+    if not ratios:
+        return ""
+    draw = random.Random(0)
+    medians = sorted(statistics.median(draw.choices(ratios, k=len(ratios))) for _ in range(resamples))
+    low, high = medians[int(0.025 * resamples)], medians[int(0.975 * resamples) - 1]
+    return f"{statistics.median(ratios):.3f} [{low:.3f}, {high:.3f}]"
 
 
 def compare(
@@ -176,8 +203,9 @@ def compare(
     rounds: int,
     runs: int,
     compiled: bool = False,
+    checks_off: bool = False,
 ) -> tuple[list[list[str]], str]:
-    """The table rows (case, revision ms, working tree ms, ratio, max difference) and the copy's name."""
+    """The rows (case, revision ms, working tree ms, ratio, paired ratio, max difference), the copy's name."""
     x = _inputs(batch, height, width)
     rows: list[list[str]] = []
     with tempfile.TemporaryDirectory() as folder:
@@ -187,9 +215,8 @@ def compare(
             old = importlib.import_module(name)
             for case in cases:
                 try:
-                    versions = {
-                        v: _cases(lib, case, x, compiled) for v, lib in (("old", old), ("new", depthnormal))
-                    }
+                    libraries = (("old", old), ("new", depthnormal))
+                    versions = {v: _cases(lib, case, x, compiled, checks_off) for v, lib in libraries}
                 except (ImportError, AttributeError) as error:  # an older layout or API
                     raise SystemExit(
                         f"--against: {revision!r} lacks what {case!r} needs ({error})"
@@ -197,22 +224,25 @@ def compare(
                 for label, run in versions["new"].items():
                     a, b = versions["old"][label](), run()
                     largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))
-                    rows.append([label, "", "", "", f"{largest:.1e}"])
+                    rows.append([label, "", "", "", "", f"{largest:.1e}"])
                 _interleaved(versions, 1, 1)  # warm-up
                 times = _interleaved(versions, rounds, runs)
                 for row in rows[-len(versions["new"]) :]:
-                    before, after = (statistics.median(times[(v, row[0])]) for v in ("old", "new"))
-                    row[1:4] = [f"{before:.1f}", f"{after:.1f}", f"{after / before:.3f}"]
+                    old_times, new_times = (times[(v, row[0])] for v in ("old", "new"))
+                    before, after = statistics.median(old_times), statistics.median(new_times)
+                    paired = paired_ratio(old_times, new_times)
+                    row[1:5] = [f"{before:.1f}", f"{after:.1f}", f"{after / before:.3f}", paired]
                 if case == "objective":
                     base, full = list(versions["new"])
-                    added = [
-                        statistics.median(
-                            f - b for b, f in zip(times[(v, base)], times[(v, full)], strict=True)
-                        )
+                    per_round = [
+                        [f - b for b, f in zip(times[(v, base)], times[(v, full)], strict=True)]
                         for v in ("old", "new")
                     ]
+                    added = [statistics.median(values) for values in per_round]
                     ratio = f"{added[1] / added[0]:.3f}"
-                    rows.append(["d-n terms added (paired)", f"{added[0]:.1f}", f"{added[1]:.1f}", ratio, ""])
+                    paired = paired_ratio(*per_round)
+                    label = "d-n terms added (paired)"
+                    rows.append([label, f"{added[0]:.1f}", f"{added[1]:.1f}", ratio, paired, ""])
         finally:
             sys.path.remove(folder)
             for module in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
@@ -231,7 +261,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--runs", type=int, default=3, help="runs of each case per round (the fastest counts)"
     )
+    parser.add_argument(
+        "--checks-off", action="store_true", help="the objective with the value checks off, as in training"
+    )
+    parser.add_argument(
+        "--keep-freed-memory",
+        action="store_true",
+        help="call depthnormal.sfm.allocator.keep_freed_memory() first, as the depthnormal command does",
+    )
     args = parser.parse_args(argv)
+    if args.keep_freed_memory and not keep_freed_memory():
+        parser.error("--keep-freed-memory needs Linux with glibc")
     rows, name = compare(
         args.against,
         tuple(args.cases),
@@ -241,17 +281,21 @@ def main(argv: list[str] | None = None) -> None:
         args.rounds,
         args.runs,
         args.compile,
+        args.checks_off,
     )
     print(
         f"B={args.batch}, {args.height}x{args.width}, float32, {'compiled' if args.compile else 'eager'}, "
-        f"{args.rounds} interleaved rounds "
-        f"of {args.runs} runs, CPU ({machine()})"
+        f"{args.rounds} interleaved rounds of {args.runs} runs"
+        f"{', checks off' if args.checks_off else ''}"
+        f"{', freed memory kept' if args.keep_freed_memory else ''}, "
+        f"CPU ({machine()})"
     )
     header = [
         "case",
         f"{args.against} ({name[len('depthnormal_at_') :]}) ms",
         "working tree ms",
         "ratio",
+        "paired ratio [95 % CI]",
         "max abs difference",
     ]
     print(markdown_table(header, rows))

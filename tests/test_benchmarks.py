@@ -165,8 +165,14 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
         "objective, Eq. 9 full model",
         "d-n terms added (paired)",
     ]
+    assert header[4].startswith("paired ratio")
     for row in rows:  # the ratio of the unrounded times, the times rounded to 0.1 ms
         before, after, ratio = float(row[1]), float(row[2]), float(row[3])
+        if row[4]:  # one round: the paired ratio is that round's, its interval a point
+            paired, low, high = (
+                float(v) for v in row[4].replace("[", " ").replace("]", " ").replace(",", " ").split()
+            )
+            assert low == paired == high
         if before < 0.2:  # a paired difference near 0 at this size: no ratio to check
             continue
         assert (
@@ -178,7 +184,7 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
     assert not [m for m in sys.modules if m.startswith("depthnormal_at_")]
     clean = subprocess.run(["git", "-C", str(repo), "diff", "--quiet", "HEAD", "--", "src"]).returncode == 0
     if clean:  # the same code on both sides gives the same numbers
-        assert all(float(row[4]) == 0.0 for row in rows if row[4])
+        assert all(float(row[5]) == 0.0 for row in rows if row[5])
 
 
 def test_compare_revision_names_a_revision_it_cannot_use() -> None:
@@ -186,3 +192,36 @@ def test_compare_revision_names_a_revision_it_cannot_use() -> None:
 
     with pytest.raises(SystemExit, match="is not a commit"):
         compare_revision.main(["--against", "no-such-revision"])
+
+
+def test_count_traffic_counts_operations_and_the_bytes_they_move(capsys) -> None:
+    import subprocess
+    import sys
+
+    from benchmarks import count_traffic
+
+    x, y = torch.ones(1000), torch.ones(1000)
+    traffic = count_traffic.count(lambda: (x + y).view(10, 100).sum())
+    # add: two inputs and one output of 4000 bytes; the view moves nothing; sum: 4000 + 4.
+    assert traffic.operations == 2
+    assert traffic.bytes == 3 * 4000 + 4000 + 4
+    assert traffic.by_name["add"] == 12000
+
+    repo = Path(__file__).resolve().parents[1]
+    count_traffic.main(shlex.split("--against HEAD --batch 1 --height 32 --width 64 --checks-off --top 3"))
+    out = capsys.readouterr().out
+    header, rows = _table(out.split("\n\n")[0])  # the first table; the top operations follow
+    assert header[1].startswith("ops HEAD (")
+    assert [row[0] for row in rows][-3:] == [
+        "objective, Eq. 7 baseline",
+        "objective, Eq. 9 full model",
+        "d-n terms added",
+    ]
+    assert "the 3 operations moving the most bytes" in out
+    assert not [m for m in sys.modules if m.startswith("depthnormal_at_")]
+    clean = subprocess.run(["git", "-C", str(repo), "diff", "--quiet", "HEAD", "--", "src"]).returncode == 0
+    for row in rows:
+        assert float(row[3]) > 0
+        if clean:  # the same code on both sides: the same counts
+            assert row[1] == row[2]
+            assert row[5] == "1.000"
