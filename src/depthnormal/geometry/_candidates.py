@@ -69,15 +69,23 @@ def candidate_ratios(
     """Per offset, ``F / D_o``, whether ``|D_o| > eps`` (0/1 in the dtype of the maps), and ``1 / D_o``.
 
     Where ``|D_o| <= eps`` the ratio is ``F / (D_o + 2 eps + 1)`` (and the inverse that
-    of the same shifted denominator): finite, never used.
+    of the same shifted denominator): finite, never used. Under ``torch.compile`` no
+    inverses are returned: the backward recomputes them.
     """
     ratios, usable, inverses = [], [], []
+    # Compiled, the backward recomputes the inverses within its fused passes instead
+    # (see _CandidateAverage.backward): none are kept.
+    keep = not torch.compiler.is_compiling()
     for du, dv in offsets:
         denominator = _denominator(slope_x, slope_y, facing, du * s, dv * s)
         usable.append(indicator(torch.gt, denominator.abs(), eps))
         # |D_o + 2 eps + 1| >= eps + 1 where |D_o| <= eps; D_o itself where it is usable.
-        inverses.append(torch.add(denominator, 1.0 - usable[-1], alpha=2.0 * eps + 1.0).reciprocal_())
-        ratios.append(facing * inverses[-1])
+        shifted = torch.add(denominator, 1.0 - usable[-1], alpha=2.0 * eps + 1.0)
+        if keep:
+            inverses.append(shifted.reciprocal_())
+            ratios.append(facing * inverses[-1])
+        else:
+            ratios.append(facing / shifted)
     return CandidateRatios(ratios, usable, inverses)
 
 
@@ -128,8 +136,9 @@ class _CandidateAverage(torch.autograd.Function):
         d, slope_x, slope_y, facing, *saved = ctx.saved_tensors
         weights, inverses = saved[: ctx.count], saved[ctx.count :]
         # The forward's inverses are constants: a graph of this backward (higher-order
-        # gradients) recomputes them from the slopes and F instead.
-        recompute = torch.is_grad_enabled()
+        # gradients) recomputes them from the slopes and F instead, and so does a
+        # compiled one (which kept none), where the recomputation fuses into its consumers.
+        kept: list[Tensor | None] = list(inverses) if inverses and not torch.is_grad_enabled() else []
         s = ctx.dilation
         floor = max(ctx.eps, torch.finfo(d.dtype).tiny)
         no_candidate, total = weight_total(weights)
@@ -138,12 +147,13 @@ class _CandidateAverage(torch.autograd.Function):
         # With q_o = h_o / D_o and r_o = q_o / D_o, the sums over o factor:
         # dL/dD += F sum q_o, t_o = D r_o, so sum t_o a = D T_a and sum t_o b = D T_b.
         q_sum = t_a = t_b = None
-        for (du, dv), w, inverse in zip(ctx.offsets, weights, inverses, strict=True):
+        for index, ((du, dv), w) in enumerate(zip(ctx.offsets, weights, strict=True)):
             a, b = du * s, dv * s
             back = shift(w * per_weight, (-du, -dv), s)  # h_o at the source pixel
             # Where back is not 0, |D_o| > eps held in the forward, so the inverse is
             # 1 / D_o; elsewhere it only has to be finite (and back * inverse = 0).
-            if recompute:
+            inverse = kept[index] if kept else None
+            if inverse is None:
                 # The clamp keeps D_o as it was where it is used. Cheaper than selecting
                 # on back != 0: a comparison and a select cost about three passes each.
                 denominator = _denominator(slope_x, slope_y, facing, a, b)

@@ -158,17 +158,16 @@ def shifted_exp_weights(dissimilarity: list[Tensor], valid: list[Tensor], alpha:
     """
     with torch.no_grad():
         if torch.compiler.is_compiling():
-            # Each candidate lifted, one weight per candidate, which the compiler fuses
-            # into its consumers; the stack updated in place (below) is the cheaper form
-            # only in eager mode. stack + amin: inductor fuses it far better than a chain
-            # of torch.minimum.
-            pairs = zip(dissimilarity, valid, strict=True)
-            lifted = [torch.add(g, 1.0 - m, alpha=_INVALID) for g, m in pairs]
-            lowest = torch.stack(lifted).amin(dim=0)
+            # One weight per candidate, which the compiler fuses into its consumers; the
+            # stack updated in place (below) is the cheaper form only in eager mode.
+            # stack + amin: inductor fuses it far better than a chain of torch.minimum.
+            stacked = torch.stack(dissimilarity)
+            stacked.add_(torch.stack(valid).neg_().add_(1.0), alpha=_INVALID)
+            lowest = stacked.amin(dim=0)
             # The lifted values: never below the minimum, so no exponent is positive.
             return [
-                edge_weight(g - lowest, alpha, max_exponent=_MAX_EXPONENT) * m
-                for g, m in zip(lifted, valid, strict=True)
+                edge_weight(lifted - lowest, alpha, max_exponent=_MAX_EXPONENT) * m
+                for lifted, m in zip(stacked.unbind(0), valid, strict=True)
             ]
         # Eager: all candidates in one stack, each step below one pass over it, in place.
         # Invalid candidates are lifted far above any valid one before the minimum, each

@@ -47,7 +47,9 @@ def _steps(x: Tensor) -> tuple[Tensor, Tensor]:
 def _signed(ctx: Any, coefficients: tuple[Tensor, Tensor]) -> tuple[Tensor, Tensor]:
     """``sign(step) * c`` per direction, from the forward's steps or, for a graph, from ``x``."""
     x, step_x, step_y = ctx.saved_tensors[:3]
-    if torch.is_grad_enabled():  # a graph of the backward: recomputed from x, no in-place updates
+    if torch.is_grad_enabled() or torch.compiler.is_compiling():
+        # A graph of the backward: recomputed from x, no in-place updates (compiled, the
+        # recomputation fuses into its consumers instead of keeping two maps).
         step_x, step_y = _steps(x)
         return torch.sign(step_x) * coefficients[0], torch.sign(step_y) * coefficients[1]
     # The signs are fresh tensors: their products may overwrite them.
@@ -103,7 +105,8 @@ class _WeightedAbsoluteDifferences(torch.autograd.Function):
         scale = grad / x.shape[1]
         weight_grads: list[Tensor | None] = [None, None]
         if any(ctx.needs_input_grad[1:]):
-            steps = _steps(x) if torch.is_grad_enabled() else (step_x, step_y)
+            graph = torch.is_grad_enabled() or torch.compiler.is_compiling()
+            steps = _steps(x) if graph else (step_x, step_y)
             for i, (step, weight) in enumerate(zip(steps, (weight_x, weight_y), strict=True)):
                 if ctx.needs_input_grad[1 + i]:  # d total / d weight: the channel-mean map
                     weight_grads[i] = (step.abs().sum(dim=1, keepdim=True) * scale).sum_to_size(weight.shape)
