@@ -21,8 +21,11 @@ hits all alike. The table gives median
 times, each variant's ratio to the plain eager float32 baseline step (for-loop
 Adam, no speed option: the step before the options; the trainer's default is now
 the "fused Adam" variant), the d-n
-overhead (full / baseline within the variant) and, for compiled variants, the
-compilation time of the first steps (not in the medians).
+overhead (full / baseline within the variant), the same overhead paired in time
+(the median over repeats of each repeat's full / baseline turn, with a 95 % bootstrap
+interval: the machine's drift between repeats cancels in it; the stage that goes first
+alternates between repeats) and, for compiled variants, the compilation time of the
+first steps (not in the medians).
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import time
 
 import torch
 
-from benchmarks.harness import machine, markdown_table, size_parser
+from benchmarks.harness import machine, markdown_table, paired_ratio, size_parser
 from depthnormal.losses import DepthNormalLoss
 from depthnormal.sfm import RECIPES, build_models, count_parameters, training_step
 from depthnormal.sfm.acceleration import compiled_objective, grad_scaler, make_adam, prepare_networks
@@ -173,13 +176,16 @@ def main(argv: list[str] | None = None) -> None:
         compile_seconds[name] = time.perf_counter() - started
         print(f"  warm-up {name}: {compile_seconds[name]:.1f} s", file=sys.stderr, flush=True)
     times: dict[tuple[str, int], list[float]] = {(name, stage): [] for name in names for stage in (1, 2)}
-    for _ in range(args.repeats):
+    turns: dict[tuple[str, int], list[float]] = {key: [] for key in times}  # each turn's median
+    for repeat in range(args.repeats):
         for name, variant in variants.items():
-            for stage in (1, 2):
+            # Which stage goes first alternates, so that neither always follows another variant.
+            for stage in (1, 2) if repeat % 2 == 0 else (2, 1):
                 # Training runs one variant's steps back to back: the first step of a turn warms
                 # the caches the other variants evicted, and only the steps after it are timed.
                 turn = [variant.step(stage) for _ in range(1 + args.steps_per_turn)]
                 times[(name, stage)].extend(turn[1:])
+                turns[(name, stage)].append(statistics.median(turn[1:]))
         print(f"  repeat done: {[round(1e3 * t[-1]) for t in times.values()]}", file=sys.stderr, flush=True)
     medians = {key: 1e3 * statistics.median(t) for key, t in times.items()}
     reference = medians[("eager fp32", 1)]
@@ -195,6 +201,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"{base / reference:.3f}",
                 f"{full / reference:.3f}",
                 f"{full / base:.3f}",
+                paired_ratio(turns[(name, 1)], turns[(name, 2)]),
                 f"{compile_seconds[name]:.0f}" if compiled else "",
             ]
         )
@@ -212,6 +219,7 @@ def main(argv: list[str] | None = None) -> None:
         "baseline / eager fp32 baseline",
         "full / eager fp32 baseline",
         "d-n overhead (full / baseline)",
+        "d-n overhead, paired [95 % CI]",
         "warm-up s (compile)",
     ]
     print(markdown_table(header, rows))

@@ -39,7 +39,6 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
-import random
 import re
 import statistics
 import subprocess
@@ -56,7 +55,7 @@ import torch
 
 import depthnormal
 from benchmarks.bench_objective import make_inputs
-from benchmarks.harness import machine, markdown_table, size_parser
+from benchmarks.harness import machine, markdown_table, paired_ratio, size_parser
 from depthnormal.sfm.allocator import keep_freed_memory
 
 CASES = ("layers", "objective")
@@ -177,21 +176,6 @@ def _interleaved(
                 best = min(best, time.perf_counter() - start)
             times[(version, case)].append(1e3 * best)
     return times
-
-
-def paired_ratio(before: list[float], after: list[float], resamples: int = 2000) -> str:
-    """The median over rounds of ``after / before`` of the same round, with a 95 % bootstrap interval.
-
-    Rounds pair the two versions in time, so their ratio cancels the drift that moves
-    both; the interval is the percentile bootstrap of that median (fixed seed).
-    """
-    ratios = [a / b for b, a in zip(before, after, strict=True) if b > 0]
-    if not ratios:
-        return ""
-    draw = random.Random(0)
-    medians = sorted(statistics.median(draw.choices(ratios, k=len(ratios))) for _ in range(resamples))
-    low, high = medians[int(0.025 * resamples)], medians[int(0.975 * resamples) - 1]
-    return f"{statistics.median(ratios):.3f} [{low:.3f}, {high:.3f}]"
 
 
 def compare(

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import random
 import statistics
 import subprocess
 import sys
@@ -108,3 +109,18 @@ def rst_table(header: list[str], rows: list[list[str]], caption: str = "") -> st
         cells = [cell.replace("*", "\\*") if cell else chr(160) for cell in row]
         lines += [f"   {'*' if i == 0 else ' '} - {cell}" for i, cell in enumerate(cells)]
     return "\n".join(lines) + "\n"
+
+
+def paired_ratio(before: list[float], after: list[float], resamples: int = 2000) -> str:
+    """The median over rounds of ``after / before`` of the same round, with a 95 % bootstrap interval.
+
+    Rounds pair the two versions in time, so their ratio cancels the drift that moves
+    both; the interval is the percentile bootstrap of that median (fixed seed).
+    """
+    ratios = [a / b for b, a in zip(before, after, strict=True) if b > 0]
+    if not ratios:
+        return ""
+    draw = random.Random(0)
+    medians = sorted(statistics.median(draw.choices(ratios, k=len(ratios))) for _ in range(resamples))
+    low, high = medians[int(0.025 * resamples)], medians[int(0.975 * resamples) - 1]
+    return f"{statistics.median(ratios):.3f} [{low:.3f}, {high:.3f}]"

@@ -88,7 +88,7 @@ def test_the_gpu_script_commands_run_and_their_ratios_add_up(
         if module == "bench_step":
             names = [n for n in _script_variants() if slow_parts or not bench_step.VARIANTS[n].get("compile")]
             assert [row[0] for row in rows] == names
-            for name, base, full, base_ratio, full_ratio, overhead, _ in rows:
+            for name, base, full, base_ratio, full_ratio, overhead, paired, _ in rows:
                 b, f = float(base), float(full)
                 assert b > 0, name
                 assert f > 0, name
@@ -96,6 +96,10 @@ def test_the_gpu_script_commands_run_and_their_ratios_add_up(
                 assert float(overhead) == pytest.approx(f / b, abs=0.5 / b + 0.5 * f / b**2 + 1e-3), name
                 q, r = float(full_ratio), float(base_ratio)
                 assert q / r == pytest.approx(float(overhead), abs=5e-4 * (1 + q / r) / r + 1e-3), name
+                # One repeat of one timed step: the paired overhead is that repeat's, its interval a point.
+                point, low, high = (float(v) for v in re.findall(r"[\d.]+", paired))
+                assert low == point == high, name
+                assert point == pytest.approx(float(overhead), abs=1.5e-3), name
             assert rows[0][3] == "1.000"
         else:
             eager = {row[1]: row for row in rows if row[0] == "eager"}
