@@ -46,7 +46,7 @@ import sys
 import tarfile
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
 from typing import NamedTuple
@@ -84,6 +84,20 @@ def export_revision(revision: str, into: Path) -> str:
     for path in package.rglob("*.py"):
         path.write_text(word.sub(name, path.read_text()))
     return name
+
+
+@contextlib.contextmanager
+def library_at(revision: str) -> Iterator[ModuleType]:
+    """The library at ``revision``, imported under its own name (``export_revision``) for the block."""
+    with tempfile.TemporaryDirectory() as folder:
+        name = export_revision(revision, Path(folder))
+        sys.path.insert(0, folder)
+        try:
+            yield importlib.import_module(name)
+        finally:
+            sys.path.remove(folder)
+            for module in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+                del sys.modules[module]
 
 
 class _Inputs(NamedTuple):
@@ -158,6 +172,16 @@ def _cases(
     return {"objective, Eq. 7 baseline": objective(False), "objective, Eq. 9 full model": objective(True)}
 
 
+def cases_at(
+    library: ModuleType, revision: str, case: str, x: _Inputs, compiled: bool, checks_off: bool
+) -> dict[str, Callable[[], list[torch.Tensor]]]:
+    """``_cases`` of the library at ``revision``, or a clear error where it lacks what ``case`` needs."""
+    try:
+        return _cases(library, case, x, compiled, checks_off)
+    except (ImportError, AttributeError) as error:  # an older layout or API
+        raise SystemExit(f"--against: {revision!r} lacks what {case!r} needs ({error})") from error
+
+
 def _interleaved(
     versions: dict[str, dict[str, Callable[[], list[torch.Tensor]]]], rounds: int, runs: int
 ) -> dict[tuple[str, str], list[float]]:
@@ -192,46 +216,35 @@ def compare(
     """The rows (case, revision ms, working tree ms, ratio, paired ratio, max difference), the copy's name."""
     x = _inputs(batch, height, width)
     rows: list[list[str]] = []
-    with tempfile.TemporaryDirectory() as folder:
-        name = export_revision(revision, Path(folder))
-        sys.path.insert(0, folder)
-        try:
-            old = importlib.import_module(name)
-            for case in cases:
-                try:
-                    libraries = (("old", old), ("new", depthnormal))
-                    versions = {v: _cases(lib, case, x, compiled, checks_off) for v, lib in libraries}
-                except (ImportError, AttributeError) as error:  # an older layout or API
-                    raise SystemExit(
-                        f"--against: {revision!r} lacks what {case!r} needs ({error})"
-                    ) from error
-                for label, run in versions["new"].items():
-                    a, b = versions["old"][label](), run()
-                    largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))
-                    rows.append([label, "", "", "", "", f"{largest:.1e}"])
-                _interleaved(versions, 1, 1)  # warm-up
-                times = _interleaved(versions, rounds, runs)
-                for row in rows[-len(versions["new"]) :]:
-                    old_times, new_times = (times[(v, row[0])] for v in ("old", "new"))
-                    before, after = statistics.median(old_times), statistics.median(new_times)
-                    paired = paired_ratio(old_times, new_times)
-                    row[1:5] = [f"{before:.1f}", f"{after:.1f}", f"{after / before:.3f}", paired]
-                if case == "objective":
-                    base, full = list(versions["new"])
-                    per_round = [
-                        [f - b for b, f in zip(times[(v, base)], times[(v, full)], strict=True)]
-                        for v in ("old", "new")
-                    ]
-                    added = [statistics.median(values) for values in per_round]
-                    ratio = f"{added[1] / added[0]:.3f}"
-                    paired = paired_ratio(*per_round)
-                    label = "d-n terms added (paired)"
-                    rows.append([label, f"{added[0]:.1f}", f"{added[1]:.1f}", ratio, paired, ""])
-        finally:
-            sys.path.remove(folder)
-            for module in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
-                del sys.modules[module]
-    return rows, name
+    with library_at(revision) as old:
+        for case in cases:
+            versions = {
+                "old": cases_at(old, revision, case, x, compiled, checks_off),
+                "new": _cases(depthnormal, case, x, compiled, checks_off),
+            }
+            for label, run in versions["new"].items():
+                a, b = versions["old"][label](), run()
+                largest = max(float((p - q).abs().max()) for p, q in zip(a, b, strict=True))
+                rows.append([label, "", "", "", "", f"{largest:.1e}"])
+            _interleaved(versions, 1, 1)  # warm-up
+            times = _interleaved(versions, rounds, runs)
+            for row in rows[-len(versions["new"]) :]:
+                old_times, new_times = (times[(v, row[0])] for v in ("old", "new"))
+                before, after = statistics.median(old_times), statistics.median(new_times)
+                paired = paired_ratio(old_times, new_times)
+                row[1:5] = [f"{before:.1f}", f"{after:.1f}", f"{after / before:.3f}", paired]
+            if case == "objective":
+                base, full = list(versions["new"])
+                per_round = [
+                    [f - b for b, f in zip(times[(v, base)], times[(v, full)], strict=True)]
+                    for v in ("old", "new")
+                ]
+                added = [statistics.median(values) for values in per_round]
+                ratio = f"{added[1] / added[0]:.3f}"
+                paired = paired_ratio(*per_round)
+                label = "d-n terms added (paired)"
+                rows.append([label, f"{added[0]:.1f}", f"{added[1]:.1f}", ratio, paired, ""])
+    return rows, old.__name__
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -24,11 +24,7 @@ most bytes in the working tree.
 from __future__ import annotations
 
 import collections
-import importlib
-import sys
-import tempfile
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -36,7 +32,7 @@ from torch.utils._python_dispatch import TorchDispatchMode
 from torch.utils._pytree import tree_flatten
 
 import depthnormal
-from benchmarks.compare_revision import CASES, _cases, _inputs, export_revision
+from benchmarks.compare_revision import CASES, _cases, _inputs, cases_at, library_at
 from benchmarks.harness import markdown_table, size_parser
 
 #: Operations that alias or allocate without moving data.
@@ -107,53 +103,40 @@ def compare(
     rows: list[list[str]] = []
     counted: dict[str, _Traffic] = {}
     olds: dict[str, _Traffic] = {}
-    with tempfile.TemporaryDirectory() as folder:
-        name = export_revision(revision, Path(folder))
-        sys.path.insert(0, folder)
-        try:
-            old = importlib.import_module(name)
-            for case in cases:
-                try:
-                    before = _cases(old, case, x, False, checks_off)
-                except (ImportError, AttributeError) as error:  # an older layout or API
-                    raise SystemExit(
-                        f"--against: {revision!r} lacks what {case!r} needs ({error})"
-                    ) from error
-                after = _cases(depthnormal, case, x, False, checks_off)
-                for label, run in after.items():
-                    a, b = count(before[label]), count(run)
-                    olds[label], counted[label] = a, b
-                    rows.append(
-                        [
-                            label,
-                            str(a.operations),
-                            str(b.operations),
-                            f"{a.bytes / 1e6:.1f}",
-                            f"{b.bytes / 1e6:.1f}",
-                            f"{b.bytes / a.bytes:.3f}",
-                        ]
-                    )
-                if case == "objective":
-                    base, full = list(after)
-                    totals = [
-                        [t[full].bytes - t[base].bytes, t[full].operations - t[base].operations]
-                        for t in (olds, counted)
+    with library_at(revision) as old:
+        for case in cases:
+            before = cases_at(old, revision, case, x, False, checks_off)
+            after = _cases(depthnormal, case, x, False, checks_off)
+            for label, run in after.items():
+                a, b = count(before[label]), count(run)
+                olds[label], counted[label] = a, b
+                rows.append(
+                    [
+                        label,
+                        str(a.operations),
+                        str(b.operations),
+                        f"{a.bytes / 1e6:.1f}",
+                        f"{b.bytes / 1e6:.1f}",
+                        f"{b.bytes / a.bytes:.3f}",
                     ]
-                    rows.append(
-                        [
-                            "d-n terms added",
-                            str(totals[0][1]),
-                            str(totals[1][1]),
-                            f"{totals[0][0] / 1e6:.1f}",
-                            f"{totals[1][0] / 1e6:.1f}",
-                            f"{totals[1][0] / totals[0][0]:.3f}",
-                        ]
-                    )
-        finally:
-            sys.path.remove(folder)
-            for module in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
-                del sys.modules[module]
-    return rows, counted, name
+                )
+            if case == "objective":
+                base, full = list(after)
+                totals = [
+                    [t[full].bytes - t[base].bytes, t[full].operations - t[base].operations]
+                    for t in (olds, counted)
+                ]
+                rows.append(
+                    [
+                        "d-n terms added",
+                        str(totals[0][1]),
+                        str(totals[1][1]),
+                        f"{totals[0][0] / 1e6:.1f}",
+                        f"{totals[1][0] / 1e6:.1f}",
+                        f"{totals[1][0] / totals[0][0]:.3f}",
+                    ]
+                )
+    return rows, counted, old.__name__
 
 
 def main(argv: list[str] | None = None) -> None:
