@@ -59,16 +59,21 @@ def _signed(ctx: Any, coefficients: tuple[Tensor, Tensor]) -> tuple[Tensor, Tens
 def _accumulate_adjoint(along_x: Tensor, along_y: Tensor) -> Tensor:
     """The map receiving ``+t`` at the far pixel and ``-t`` at the near pixel of each difference."""
     if torch.is_grad_enabled() or torch.compiler.is_compiling():
-        # A graph of the backward: differentiable updates of a padded copy (and no
-        # strided out= buffers, which torch.compile does not trace).
-        grad = F.pad(along_x, (1, 0))
-        grad[..., :-1] -= along_x
-    else:  # columns written once: t(u - 1) - t(u) inside, -t(0) and t(W - 2) at the ends
-        b, c, h, w_minus_1 = along_x.shape
-        grad = along_x.new_empty((b, c, h, w_minus_1 + 1))
-        torch.sub(along_x[..., :-1], along_x[..., 1:], out=grad[..., 1:-1])
-        torch.neg(along_x[..., 0], out=grad[..., 0])
-        grad[..., -1] = along_x[..., -1]
+        # A graph of the backward, or compiled: four zero-filling pads, no in-place
+        # updates (functionalized, each update of a slice would copy the whole map;
+        # the compiler fuses the pads into one pass).
+        return (
+            F.pad(along_x, (1, 0))
+            - F.pad(along_x, (0, 1))
+            + F.pad(along_y, (0, 0, 1, 0))
+            - F.pad(along_y, (0, 0, 0, 1))
+        )
+    # Columns written once: t(u - 1) - t(u) inside, -t(0) and t(W - 2) at the ends
+    b, c, h, w_minus_1 = along_x.shape
+    grad = along_x.new_empty((b, c, h, w_minus_1 + 1))
+    torch.sub(along_x[..., :-1], along_x[..., 1:], out=grad[..., 1:-1])
+    torch.neg(along_x[..., 0], out=grad[..., 0])
+    grad[..., -1] = along_x[..., -1]
     grad[..., 1:, :] += along_y
     grad[..., :-1, :] -= along_y
     return grad
