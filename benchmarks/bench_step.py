@@ -53,6 +53,8 @@ VARIANTS: dict[str, dict[str, object]] = {
     "bf16 autocast": {"precision": "bf16"},
     "bf16 + channels_last": {"precision": "bf16", "channels_last": True},
     "fp16 autocast + scaler": {"precision": "fp16"},
+    "compiled objective": {"compile_objective": True},
+    "compiled objective + fused Adam": {"compile_objective": True, "adam": "fused"},
     "compiled": {"compile": True},
     "compiled + bf16": {"compile": True, "precision": "bf16"},
     "compiled + bf16 + channels_last + fused Adam": {
@@ -64,6 +66,11 @@ VARIANTS: dict[str, dict[str, object]] = {
 }
 
 
+def compiles(name: str) -> bool:
+    """Whether the variant ``name`` compiles something (its warm-up is a compilation)."""
+    return bool(VARIANTS[name].get("compile") or VARIANTS[name].get("compile_objective"))
+
+
 class Variant:
     """One variant's networks, optimizer, objectives and step."""
 
@@ -71,6 +78,7 @@ class Variant:
         self.precision = options.get("precision", "fp32")
         channels_last = bool(options.get("channels_last", False))
         compile_ = bool(options.get("compile", False))
+        compile_objective = compile_ or bool(options.get("compile_objective", False))
         torch.manual_seed(0)
         self.disp_net, self.pose_net = (net.to(device) for net in build_models(config))
         prepare_networks([self.disp_net, self.pose_net], channels_last=channels_last, compile=compile_)
@@ -80,7 +88,7 @@ class Variant:
         )
         self.scaler = grad_scaler(self.precision, device)
         self.objectives = {
-            stage: compiled_objective(DepthNormalLoss(config.stage_objective(stage)), compile_)
+            stage: compiled_objective(DepthNormalLoss(config.stage_objective(stage)), compile_objective)
             for stage in (1, 2)
         }
         self.batch = dict(batch)
@@ -192,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for name in names:
         base, full = medians[(name, 1)], medians[(name, 2)]
-        compiled = bool(VARIANTS[name].get("compile"))
+        compiled = compiles(name)
         rows.append(
             [
                 name,

@@ -73,7 +73,7 @@ def _uncompiled(arguments: list[str]) -> list[str]:
     out = list(arguments)
     if "--variants" in out:
         i = out.index("--variants") + 1
-        out[i] = ",".join(n for n in out[i].split(",") if not bench_step.VARIANTS[n].get("compile"))
+        out[i] = ",".join(n for n in out[i].split(",") if not bench_step.compiles(n))
     return out
 
 
@@ -86,7 +86,7 @@ def test_the_gpu_script_commands_run_and_their_ratios_add_up(
             arguments = _uncompiled(arguments) + (["--no-compile"] if module == "bench_normals" else [])
         header, rows = _run(module, arguments + TINY[module], capsys)
         if module == "bench_step":
-            names = [n for n in _script_variants() if slow_parts or not bench_step.VARIANTS[n].get("compile")]
+            names = [n for n in _script_variants() if slow_parts or not bench_step.compiles(n)]
             assert [row[0] for row in rows] == names
             for name, base, full, base_ratio, full_ratio, overhead, paired, _ in rows:
                 b, f = float(base), float(full)

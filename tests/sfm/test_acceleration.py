@@ -103,6 +103,52 @@ def test_a_mixed_precision_run_trains_with_float32_weights(tiny, tmp_path, preci
     assert all(p.dtype == torch.float32 for p in mixed.disp_net.parameters())
 
 
+@pytest.mark.parametrize(
+    ("options", "networks_compiled"),
+    [
+        ({"compile_objective": True}, 0),
+        ({"compile": True}, 2),
+        ({"compile": True, "compile_objective": True}, 2),
+    ],
+)
+def test_compile_objective_compiles_both_stages_objectives_and_no_network(
+    tiny, tmp_path, monkeypatch, options, networks_compiled
+):
+    compiled_objectives, compiled_networks = [], []
+
+    def record_compile(model, *args, **kwargs):  # the model itself: the eager step, recorded
+        compiled_objectives.append(model)
+        return model
+
+    monkeypatch.setattr(torch, "compile", record_compile)
+    monkeypatch.setattr(torch.nn.Module, "compile", lambda net, *a, **k: compiled_networks.append(net))
+    run(tiny, tmp_path / "run", **options)
+    assert len(compiled_networks) == networks_compiled
+    assert [type(o) for o in compiled_objectives] == [DepthNormalLoss, DepthNormalLoss]
+    # Stage 1's objective is Eq. 7, stage 2's Eq. 9.
+    assert [o.config.depth_normal for o in compiled_objectives] == [False, True]
+
+
+def test_nothing_is_compiled_by_default(tiny, tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(torch, "compile", lambda model, *a, **k: calls.append(model) or model)
+    monkeypatch.setattr(torch.nn.Module, "compile", lambda net, *a, **k: calls.append(net))
+    assert not QUICK.compile_objective
+    assert not PAPER.compile_objective
+    run(tiny, tmp_path / "run")
+    assert calls == []
+
+
+@pytest.mark.slow
+def test_a_run_with_the_compiled_objective_trains_as_the_eager_one(tiny, tmp_path):
+    # Both stages: the compiled Eq. 9 objective (the d-n layers and losses through inductor).
+    short = {"stage1_steps": 2, "stage2_steps": 3}
+    reference = run(tiny, tmp_path / "reference", **short)
+    compiled = run(tiny, tmp_path / "compiled", compile_objective=True, **short)
+    assert compiled.steps == reference.steps
+    assert compiled.losses == pytest.approx(reference.losses, rel=1e-3)
+
+
 @pytest.mark.slow
 def test_a_compiled_run_trains_as_the_eager_one(tiny, tmp_path):
     # Stage 1 only: compiling the full objective takes many minutes on a small CPU.
@@ -113,7 +159,8 @@ def test_a_compiled_run_trains_as_the_eager_one(tiny, tmp_path):
 
 def test_speed_options_other_than_precision_may_change_on_resume():
     saved = TrainConfig(stage2_steps=0)
-    for change in ({"compile": True}, {"channels_last": True}, {"adam": "fused"}):
+    changes = ({"compile": True}, {"compile_objective": True}, {"channels_last": True}, {"adam": "fused"})
+    for change in changes:
         check_resumable(saved, dataclasses.replace(saved, **change), step=1500)
     with pytest.raises(ValueError, match="precision"):
         check_resumable(saved, dataclasses.replace(saved, precision="bf16"), step=1500)

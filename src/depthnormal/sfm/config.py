@@ -143,6 +143,10 @@ class TrainConfig:
         channels_last: the networks' weights and inputs in channels-last memory order.
         compile: compile the networks (:meth:`torch.nn.Module.compile`) and the
             objective (:func:`torch.compile`); the first steps of each stage compile.
+        compile_objective: compile the objective only (:func:`torch.compile`), the
+            networks stay eager: the d-n layers and losses fuse into a few passes,
+            for a compilation of each stage's objective in its first step (implied
+            by ``compile``).
         adam: Adam's implementation: ``"fused"`` (the default: one kernel per
             parameter group), ``"foreach"`` or ``"for-loop"``; the same update up to
             rounding.
@@ -215,6 +219,7 @@ class TrainConfig:
     precision: Precision = "fp32"
     channels_last: bool = False
     compile: bool = False
+    compile_objective: bool = False
     adam: AdamImplementation = "fused"
 
     def __post_init__(self) -> None:

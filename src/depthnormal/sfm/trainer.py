@@ -247,8 +247,9 @@ def train(
     disp_net, pose_net = wrap(disp_net, world), wrap(pose_net, world)
     prepare_networks([disp_net, pose_net], channels_last=config.channels_last, compile=config.compile)
     nets = {"disp_net": disp_net, "pose_net": pose_net}
+    compile_objective = config.compile or config.compile_objective
     objectives = {
-        s: compiled_objective(DepthNormalLoss(config.stage_objective(s)), config.compile) for s in (1, 2)
+        s: compiled_objective(DepthNormalLoss(config.stage_objective(s)), compile_objective) for s in (1, 2)
     }
     precision = resolve_precision(config.precision, device)  # "auto" decided once, here
     scaler = grad_scaler(precision, device)
