@@ -4,24 +4,38 @@ Usage::
 
     python -m benchmarks.bench_normals            # B=4, 1x128x416, float32, CPU
     python -m benchmarks.bench_normals --no-compile --repeats 10
+    python -m benchmarks.bench_normals --rounds 9 --repeats 3   # interleaved, paired ratios
 
 Prints a Markdown table of median forward and forward+backward times (ms), the
 peak memory that one forward+backward adds (MB, measured in a fresh process per
 case, see ``benchmarks/harness.py``),
 and ratios to Kornia's ``depth_to_normals`` run in the same process: eager rows
 against Kornia eager, compiled rows against both Kornia eager and Kornia compiled.
+With ``--rounds R`` every case is timed (``--repeats`` runs, their median) once per
+round, the cases in turn, so that the machine's drift hits all alike; the times are
+medians over rounds, and the paired column is the median over rounds of each round's
+ratio to Kornia eager, with a 95 % bootstrap interval (a point for one round).
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 from collections.abc import Callable
 
 import kornia
 import torch
 
-from benchmarks.harness import machine, markdown_table, median_ms, peak_memory_mb, peak_rise_mb, size_parser
+from benchmarks.harness import (
+    machine,
+    markdown_table,
+    median_ms,
+    paired_ratio,
+    peak_memory_mb,
+    peak_rise_mb,
+    size_parser,
+)
 from depthnormal import depth_to_normal, normal_to_depth, plane_fit_normal
 
 
@@ -110,7 +124,8 @@ def _memory_case(name: str, mode: str, batch: int, height: int, width: int) -> N
 
 def main(argv: list[str] | None = None) -> None:
     parser = size_parser(__doc__)
-    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=20, help="runs per case and round (their median)")
+    parser.add_argument("--rounds", type=int, default=1, help="interleaved rounds over all cases")
     parser.add_argument("--no-compile", action="store_true")
     parser.add_argument("--no-memory", action="store_true")
     parser.add_argument("--skip-plane-fit-compile", action="store_true")
@@ -127,17 +142,33 @@ def main(argv: list[str] | None = None) -> None:
     inputs = make_inputs(args.batch, args.height, args.width, device=args.device)
     table = cases(*inputs)
     modes = ["eager"] if args.no_compile else ["eager", "compiled"]
-    results: dict[tuple[str, str], dict[str, float]] = {}
+    runners: dict[tuple[str, str], tuple[Callable[[], object], Callable[[], object]]] = {}
     for mode in modes:
         for name, (fn, diff_inputs) in table.items():
             if mode == "compiled" and name.startswith("plane_fit") and args.skip_plane_fit_compile:
                 continue
             f = torch.compile(fn, fullgraph=True, dynamic=False) if mode == "compiled" else fn
-            results[(mode, name)] = {
-                "fwd": median_ms(_synchronized(_forward(f, diff_inputs), device), args.repeats),
-                "fwd+bwd": median_ms(_synchronized(_forward_backward(f, diff_inputs), device), args.repeats),
-            }
-            print(f"  {mode:8s} {name:40s} {results[(mode, name)]}", file=sys.stderr, flush=True)
+            runners[(mode, name)] = (
+                _synchronized(_forward(f, diff_inputs), device),
+                _synchronized(_forward_backward(f, diff_inputs), device),
+            )
+    per_round: dict[tuple[str, str], list[tuple[float, float]]] = {key: [] for key in runners}
+    for r in range(args.rounds):
+        warmup = 3 if r == 0 else 1  # the first round also compiles
+        for key, (forward, forward_backward) in runners.items():
+            times = (
+                median_ms(forward, args.repeats, warmup),
+                median_ms(forward_backward, args.repeats, warmup),
+            )
+            per_round[key].append(times)
+            print(f"  round {r + 1}: {key[0]:8s} {key[1]:40s} {times}", file=sys.stderr, flush=True)
+    results: dict[tuple[str, str], dict[str, float]] = {
+        key: {
+            "fwd": statistics.median(t[0] for t in values),
+            "fwd+bwd": statistics.median(t[1] for t in values),
+        }
+        for key, values in per_round.items()
+    }
     if not args.no_memory:
         size = [
             "--batch",
@@ -153,7 +184,16 @@ def main(argv: list[str] | None = None) -> None:
                 results[(mode, name)]["mem"] = memory
 
     base = {m: results[(m, "kornia depth_to_normals")] for m in modes}
-    header = ["mode", "op", "fwd ms", "fwd+bwd ms", "peak MB", "fwd+bwd / kornia eager"]
+    kornia_rounds = [t[1] for t in per_round[("eager", "kornia depth_to_normals")]]
+    header = [
+        "mode",
+        "op",
+        "fwd ms",
+        "fwd+bwd ms",
+        "peak MB",
+        "fwd+bwd / kornia eager",
+        "the same, paired [95 % CI]",
+    ]
     if "compiled" in modes:
         header.append("fwd+bwd / kornia compiled")
     rows = []
@@ -165,6 +205,7 @@ def main(argv: list[str] | None = None) -> None:
             f"{r['fwd+bwd']:.2f}",
             "-" if "mem" not in r else f"{r['mem']:.1f}",
             f"{r['fwd+bwd'] / base['eager']['fwd+bwd']:.2f}",
+            paired_ratio(kornia_rounds, [t[1] for t in per_round[(mode, name)]]),
         ]
         if "compiled" in modes:
             row.append(f"{r['fwd+bwd'] / base['compiled']['fwd+bwd']:.2f}" if mode == "compiled" else "")

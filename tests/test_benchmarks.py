@@ -112,6 +112,10 @@ def test_the_gpu_script_commands_run_and_their_ratios_add_up(
                 # Times and ratios are printed to 1e-2, from unrounded medians.
                 q = float(row[3]) / kornia
                 assert float(row[5]) == pytest.approx(q, abs=0.005 * (1 + q) / kornia + 0.006), row
+                # One round: the paired ratio is that round's, its interval a point.
+                point, low, high = (float(v) for v in re.findall(r"[\d.]+", row[6]))
+                assert low == point == high, row
+                assert point == pytest.approx(float(row[5]), abs=0.006), row
             if slow_parts:
                 assert {row[0] for row in rows} == {"eager", "compiled"}
                 assert header[-1] == "fwd+bwd / kornia compiled"
