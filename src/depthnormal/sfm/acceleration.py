@@ -22,7 +22,7 @@ Each option leaves what a step computes unchanged up to floating-point rounding:
 * ``compile_objective``: :func:`torch.compile` of the objective only. The networks'
   convolutions gain little from compilation (they are library kernels already), while
   the objective's many small passes -- the d-n layers, gradient matching, smoothness --
-  fuse into a few; its compilation is a fraction of the networks'.
+  fuse into a few.
 * ``adam``: ``"fused"`` (one kernel per parameter group; the default of
   :class:`~depthnormal.sfm.TrainConfig`), ``"foreach"`` (multi-tensor) or ``"for-loop"``
   (torch's own default on the CPU) implementation of the same update.
