@@ -124,9 +124,12 @@ def test_compile_objective_compiles_both_stages_objectives_and_no_network(
     monkeypatch.setattr(torch.nn.Module, "compile", lambda net, *a, **k: compiled_networks.append(net))
     run(tiny, tmp_path / "run", **options)
     assert len(compiled_networks) == networks_compiled
-    assert [type(o) for o in compiled_objectives] == [DepthNormalLoss, DepthNormalLoss]
+    # First the preflight's probe (a plain function), then the two stages' objectives.
+    probe, *objectives = compiled_objectives
+    assert not isinstance(probe, torch.nn.Module)
+    assert [type(o) for o in objectives] == [DepthNormalLoss, DepthNormalLoss]
     # Stage 1's objective is Eq. 7, stage 2's Eq. 9.
-    assert [o.config.depth_normal for o in compiled_objectives] == [False, True]
+    assert [o.config.depth_normal for o in objectives] == [False, True]
 
 
 def test_nothing_is_compiled_by_default(tiny, tmp_path, monkeypatch):

@@ -126,6 +126,26 @@ def test_device_cuda_without_cuda_stops_before_any_work(tiny_train, tmp_path, on
     assert not run.exists()
 
 
+@pytest.mark.parametrize("flag", ["--compile", "--compile-objective"])
+def test_compiling_where_torch_compile_cannot_work_stops_before_any_work(
+    flag, tiny_train, tmp_path, monkeypatch, one_line_error
+):
+    def broken_compile(fn, *args, **kwargs):
+        def run(*inputs):
+            raise RuntimeError("No working C++ compiler found\n(a long inductor traceback)")
+
+        return run
+
+    monkeypatch.setattr(torch, "compile", broken_compile)
+    run = tmp_path / "run"
+    assert main(tiny_train(run, flag)) == 2
+    message = one_line_error()
+    assert f"{flag} was asked for, but torch.compile does not work here" in message
+    assert "(No working C++ compiler found)" in message  # the first line of what torch raised
+    assert f"run without {flag}" in message
+    assert not run.exists()
+
+
 def test_unknown_devices_are_refused(tmp_path, capsys, one_line_error):
     with pytest.raises(SystemExit) as exc:
         main(["train", "--device", "tpu"])

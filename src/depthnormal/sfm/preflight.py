@@ -1,4 +1,4 @@
-"""What a run checks before any work: the device, Pillow where images are read, the checkpoints to read.
+"""What a run checks before any work: device, compilation, Pillow for images, the checkpoints to read.
 
 The checkpoints are the one to resume from and the one whose weights start a fine-tuning run
 (``init_from``).
@@ -35,6 +35,31 @@ def run_device(config: TrainConfig, world_size: int) -> torch.device:
             "support: use --precision fp16 (or fp32)"
         )
     return device
+
+
+def _probe(x: torch.Tensor) -> torch.Tensor:
+    return x * 2.0 + 1.0
+
+
+def check_compilable(config: TrainConfig, device: torch.device) -> None:
+    """With ``compile`` or ``compile_objective``, compile a one-line function on ``device`` first.
+
+    ``torch.compile`` fails only when a compiled function first runs -- in a run, its
+    first step, after the data are built and the run folder written -- and with a long
+    traceback (on a CPU, typically: no C++ compiler). This probe fails before any work,
+    as a ``ValueError`` that names the option; it costs a few seconds, only when asked.
+    """
+    if not (config.compile or config.compile_objective):
+        return
+    flag = "--compile" if config.compile else "--compile-objective"
+    try:
+        torch.compile(_probe, fullgraph=True)(torch.ones(4, device=device))
+    except Exception as error:  # whatever inductor raises: reported, with its first line
+        why = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ValueError(
+            f"{flag} was asked for, but torch.compile does not work here ({why}); "
+            f"on a CPU it needs a C++ compiler (set CXX to one), or run without {flag}"
+        ) from error
 
 
 class MissingDependencyError(ImportError):

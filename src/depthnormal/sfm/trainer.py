@@ -70,7 +70,13 @@ from depthnormal.sfm.guard import (
 )
 from depthnormal.sfm.models import DispNet, PoseExpNet
 from depthnormal.sfm.pending import PendingSteps
-from depthnormal.sfm.preflight import initial_weights, require_pillow, resumable_checkpoint, run_device
+from depthnormal.sfm.preflight import (
+    check_compilable,
+    initial_weights,
+    require_pillow,
+    resumable_checkpoint,
+    run_device,
+)
 from depthnormal.sfm.preview import training_preview
 from depthnormal.sfm.rng import capture_rng_state, restore_rng_state
 from depthnormal.sfm.rundir import check_run_dir, clear_run, same_run
@@ -196,6 +202,7 @@ def train(
     # Everything that can refuse the run is checked first: a refused run writes nothing.
     rank, world = rank_and_world_size()
     device = run_device(config, world)
+    check_compilable(config, device)
     if config.data != "synthetic" and datasets is None:
         require_pillow("reading KITTI images" if config.data == "kitti" else "reading the frames")
     restored = resumable_checkpoint(resume, config, device)
