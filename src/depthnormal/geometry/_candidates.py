@@ -40,6 +40,7 @@ of the backward recomputes the inverses from its inputs).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import torch
@@ -138,7 +139,9 @@ class _CandidateAverage(torch.autograd.Function):
         # The forward's inverses are constants: a graph of this backward (higher-order
         # gradients) recomputes them from the slopes and F instead, and so does a
         # compiled one (which kept none), where the recomputation fuses into its consumers.
-        kept: list[Tensor | None] = list(inverses) if inverses and not torch.is_grad_enabled() else []
+        kept: Sequence[Tensor | None] = (
+            inverses if inverses and not torch.is_grad_enabled() else [None] * ctx.count
+        )
         s = ctx.dilation
         floor = max(ctx.eps, torch.finfo(d.dtype).tiny)
         no_candidate, total = weight_total(weights)
@@ -147,12 +150,11 @@ class _CandidateAverage(torch.autograd.Function):
         # With q_o = h_o / D_o and r_o = q_o / D_o, the sums over o factor:
         # dL/dD += F sum q_o, t_o = D r_o, so sum t_o a = D T_a and sum t_o b = D T_b.
         q_sum = t_a = t_b = None
-        for index, ((du, dv), w) in enumerate(zip(ctx.offsets, weights, strict=True)):
+        for (du, dv), w, inverse in zip(ctx.offsets, weights, kept, strict=True):
             a, b = du * s, dv * s
             back = shift(w * per_weight, (-du, -dv), s)  # h_o at the source pixel
             # Where back is not 0, |D_o| > eps held in the forward, so the inverse is
             # 1 / D_o; elsewhere it only has to be finite (and back * inverse = 0).
-            inverse = kept[index] if kept else None
             if inverse is None:
                 # The clamp keeps D_o as it was where it is used. Cheaper than selecting
                 # on back != 0: a comparison and a select cost about three passes each.

@@ -44,12 +44,21 @@ def _steps(x: Tensor) -> tuple[Tensor, Tensor]:
     return x[..., 1:] - x[..., :-1], x[..., 1:, :] - x[..., :-1, :]
 
 
+def _functional_backward() -> bool:
+    """Whether the backward must be functional: a graph of it is recorded, or it is compiled.
+
+    Then it recomputes the steps from ``x`` and updates nothing in place: a graph needs
+    differentiable operations, and compiled, the recomputation fuses into its consumers
+    (instead of keeping two maps) while every in-place update of a slice would be
+    functionalized into a copy of the whole map.
+    """
+    return torch.is_grad_enabled() or torch.compiler.is_compiling()
+
+
 def _signed(ctx: Any, coefficients: tuple[Tensor, Tensor]) -> tuple[Tensor, Tensor]:
     """``sign(step) * c`` per direction, from the forward's steps or, for a graph, from ``x``."""
     x, step_x, step_y = ctx.saved_tensors[:3]
-    if torch.is_grad_enabled() or torch.compiler.is_compiling():
-        # A graph of the backward: recomputed from x, no in-place updates (compiled, the
-        # recomputation fuses into its consumers instead of keeping two maps).
+    if _functional_backward():
         step_x, step_y = _steps(x)
         return torch.sign(step_x) * coefficients[0], torch.sign(step_y) * coefficients[1]
     # The signs are fresh tensors: their products may overwrite them.
@@ -58,10 +67,7 @@ def _signed(ctx: Any, coefficients: tuple[Tensor, Tensor]) -> tuple[Tensor, Tens
 
 def _accumulate_adjoint(along_x: Tensor, along_y: Tensor) -> Tensor:
     """The map receiving ``+t`` at the far pixel and ``-t`` at the near pixel of each difference."""
-    if torch.is_grad_enabled() or torch.compiler.is_compiling():
-        # A graph of the backward, or compiled: four zero-filling pads, no in-place
-        # updates (functionalized, each update of a slice would copy the whole map;
-        # the compiler fuses the pads into one pass).
+    if _functional_backward():  # four zero-filling pads, which the compiler fuses into one pass
         return (
             F.pad(along_x, (1, 0))
             - F.pad(along_x, (0, 1))
@@ -110,8 +116,7 @@ class _WeightedAbsoluteDifferences(torch.autograd.Function):
         scale = grad / x.shape[1]
         weight_grads: list[Tensor | None] = [None, None]
         if any(ctx.needs_input_grad[1:]):
-            graph = torch.is_grad_enabled() or torch.compiler.is_compiling()
-            steps = _steps(x) if graph else (step_x, step_y)
+            steps = _steps(x) if _functional_backward() else (step_x, step_y)
             for i, (step, weight) in enumerate(zip(steps, (weight_x, weight_y), strict=True)):
                 if ctx.needs_input_grad[1 + i]:  # d total / d weight: the channel-mean map
                     weight_grads[i] = (step.abs().sum(dim=1, keepdim=True) * scale).sum_to_size(weight.shape)
