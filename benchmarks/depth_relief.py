@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
 
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    disp_net = DispNet(width=config.net_width)
+    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
     disp_net.load_state_dict(restored.disp_net)
     disp_net.eval()
     data = FrameFolderEvaluation(args.frames, args.depth)

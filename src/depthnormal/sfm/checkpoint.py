@@ -203,7 +203,7 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
 
 
 #: The fields added to TrainConfig since format 2 -- the frames data, the speed options, the schedule,
-#: the initial weights and the synthetic prior --
+#: the initial weights, the synthetic prior and the disparity head --
 #: and their defaults (what runs written before them used).
 _ADDED_FIELDS = {
     "intrinsics": None,
@@ -219,6 +219,7 @@ _ADDED_FIELDS = {
     "lr_decay_factor": 0.1,
     "init_from": None,
     "prior_sequences": 0,
+    "disparity_head": "sigmoid",
 }
 
 

@@ -34,6 +34,7 @@ from typing import Any, Literal
 from depthnormal.losses.objective import ObjectiveConfig
 from depthnormal.sfm.acceleration import AdamImplementation, Precision
 from depthnormal.sfm.config_checks import check_train_config
+from depthnormal.sfm.models import DisparityHead
 
 #: Where the training snippets come from: the built-in synthetic scenes, KITTI prepared data or a
 #: folder of your own video's frames.
@@ -91,6 +92,9 @@ class TrainConfig:
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
+        disparity_head: how DispNet maps its outputs to disparity: ``"sigmoid"``
+            (SfMLearner's, bounded; it saturates under strong smoothness) or ``"exp"``
+            (log disparity; see :class:`~depthnormal.sfm.DispNet`).
         explainability: predict explainability masks.
         normalize_depth: divide each predicted depth map by its mean before the
             objective (Wang et al., CVPR 2018). Monocular depth and translation share
@@ -190,6 +194,7 @@ class TrainConfig:
     height: int = 64
     width: int = 208
     net_width: float = 0.25
+    disparity_head: DisparityHead = "sigmoid"
     explainability: bool = True
     normalize_depth: bool = True
     translation_scale: float = 0.01

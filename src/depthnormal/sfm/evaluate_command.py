@@ -189,7 +189,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
     check_writable_folder(out, "--out")
     config = restored.config
-    disp_net = DispNet(width=config.net_width)
+    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
     disp_net.load_state_dict(restored.disp_net)
     disp_net.eval()
     size = (config.height, config.width)

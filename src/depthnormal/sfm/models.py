@@ -7,7 +7,8 @@ Both follow SfMLearner (Zhou et al., 2017), which the paper adopts unchanged:
   convolutions with skip connections, predicting disparity at four scales
   (full, 1/2, 1/4, 1/8 resolution) as :math:`10\,\sigma(x) + 0.01`, so depth is
   :math:`1 / (10\,\sigma(x) + 0.01) \in (0.1, 100)`. The coarser disparity is
-  upsampled into the next decoder stage.
+  upsampled into the next decoder stage. ``head="exp"`` reads the prediction as a
+  log disparity instead (see :class:`DispNet`).
 * :class:`PoseExpNet` -- the target and source frames stacked along channels,
   seven stride-2 convolutions (16 to 256 channels), a 1x1 convolution to
   ``6 * S`` values averaged over the image and scaled by 0.01 (the pose
@@ -25,18 +26,31 @@ by :func:`count_parameters` (the paper quotes 34 million in total).
 
 from __future__ import annotations
 
+import math
+from typing import Literal
+
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
 _DISP_SCALE = 10.0
 _MIN_DISP = 0.01
+# The exp head: the sigmoid head's disparity at a zero output, so both start at depth 0.2.
+_EXP_DISP_AT_ZERO = _DISP_SCALE * 0.5 + _MIN_DISP
+# Log-disparity bound of the exp head: 1000x either way from the start, far beyond what
+# training reaches, only so that exp() stays finite.
+_EXP_LOG_BOUND = math.log(1000.0)
+
+#: How DispNet maps its prediction layers' outputs ``x`` to disparity: ``"sigmoid"``
+#: (SfMLearner's :math:`10\,\sigma(x) + 0.01`) or ``"exp"`` (:math:`5.01\,e^{x}`, ``x``
+#: clamped to :math:`\pm\ln 1000`).
+DisparityHead = Literal["sigmoid", "exp"]
 #: Scales at which both networks predict (full resolution first).
 NUM_SCALES = 4
 
 
 def disparity_to_depth(disparity: Tensor) -> Tensor:
-    """Depth ``1 / disparity`` (the networks' disparities lie in (0.01, 10.01)).
+    """Depth ``1 / disparity`` (DispNet's disparities lie in (0.01, 10.01) with its sigmoid head).
 
     Example:
         >>> disparity_to_depth(torch.tensor([0.5, 2.0]))
@@ -110,27 +124,46 @@ def _check_input(x: Tensor, channels: int, name: str) -> None:
 
 
 class DispNet(nn.Module):
-    """Single-image disparity network with four output scales (SfMLearner's DispNet).
+    r"""Single-image disparity network with four output scales (SfMLearner's DispNet).
+
+    The head maps each prediction layer's output :math:`x` to a disparity:
+
+    * ``"sigmoid"`` (SfMLearner's): :math:`10\,\sigma(x) + 0.01 \in (0.01, 10.01)`.
+      Its derivative vanishes at both ends, and so does the *relative* one,
+      :math:`\partial_x \log(\text{disparity})`, at the top: a loss that prefers
+      flat disparity is lowered by pushing every pixel into saturation, where no
+      gradient returns (the collapse the training docs measure).
+    * ``"exp"``: :math:`5.01\,e^{x}` (the same start, depth 0.2 at :math:`x = 0`), a
+      log-disparity head: :math:`\partial_x \log(\text{disparity}) = 1` everywhere,
+      so no shift of :math:`x` flattens the relative disparity. :math:`x` is clamped
+      to :math:`\pm\ln 1000` only to keep the exponential finite.
 
     Args:
         width: channel multiplier (1.0 is the paper's network).
+        head: ``"sigmoid"`` or ``"exp"`` (above).
 
     Shape:
         - input: ``(B, 3, H, W)`` images in ``[0, 1]``, ``H`` and ``W`` multiples of 8.
         - output: list of 4 disparities ``(B, 1, H / 2^l, W / 2^l)``, finest first,
-          in ``(0.01, 10.01)``; depth is their reciprocal.
+          in ``(0.01, 10.01)`` (``"sigmoid"``) or ``[0.00501, 5010]`` (``"exp"``);
+          depth is their reciprocal.
 
     Example:
         >>> net = DispNet(width=0.25)
         >>> [tuple(d.shape) for d in net(torch.rand(1, 3, 64, 208))]
         [(1, 1, 64, 208), (1, 1, 32, 104), (1, 1, 16, 52), (1, 1, 8, 26)]
+        >>> DispNet(width=0.125, head="exp").head
+        'exp'
     """
 
-    def __init__(self, width: float = 1.0) -> None:
+    def __init__(self, width: float = 1.0, head: DisparityHead = "sigmoid") -> None:
         super().__init__()
         if not width > 0:
             raise ValueError(f"width must be positive, got {width}")
+        if head not in ("sigmoid", "exp"):
+            raise ValueError(f"head must be 'sigmoid' or 'exp', got {head!r}")
         self.width = width
+        self.head = head
         enc = [_channels(c, width) for c in (32, 64, 128, 256, 512, 512, 512)]
         kernels = (7, 5, 3, 3, 3, 3, 3)
         self.encoder = nn.ModuleList()
@@ -175,8 +208,17 @@ class DispNet(nn.Module):
                 )
             x = self.iconvs[stage](torch.cat(parts, dim=1))
             if stage >= 3:
-                disparities.append(_DISP_SCALE * torch.sigmoid(self.predictions[stage - 3](x)) + _MIN_DISP)
+                disparities.append(self._disparity(self.predictions[stage - 3](x)))
         return disparities[::-1]
+
+    def _disparity(self, x: Tensor) -> Tensor:
+        if self.head == "exp":
+            return _EXP_DISP_AT_ZERO * torch.exp(x.clamp(-_EXP_LOG_BOUND, _EXP_LOG_BOUND))
+        return _DISP_SCALE * torch.sigmoid(x) + _MIN_DISP
+
+    def extra_repr(self) -> str:
+        """The options, for ``repr``."""
+        return f"width={self.width}, head={self.head!r}"
 
 
 class PoseExpNet(nn.Module):

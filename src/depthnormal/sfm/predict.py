@@ -204,7 +204,7 @@ def _run_predict(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not empty: choose another folder, or give --overwrite")
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    disp_net = DispNet(width=config.net_width)
+    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
     disp_net.load_state_dict(restored.disp_net)
     disp_net.eval()
     done = predict_frames(

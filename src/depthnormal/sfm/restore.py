@@ -138,7 +138,7 @@ def read_run_checkpoint(
 def _skeletons(config: TrainConfig) -> tuple[nn.Module, nn.Module]:
     """The run's two networks without storage (shapes only; no generator is drawn from)."""
     with torch.random.fork_rng(devices=[]), torch.device("meta"):
-        return DispNet(width=config.net_width), PoseExpNet(
+        return DispNet(width=config.net_width, head=config.disparity_head), PoseExpNet(
             num_sources=config.sequence_length - 1,
             width=config.net_width,
             explainability=config.explainability,

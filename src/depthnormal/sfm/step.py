@@ -35,7 +35,7 @@ def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
         (0.125, 2, True)
     """
     torch.manual_seed(config.seed)
-    disp = DispNet(width=config.net_width)
+    disp = DispNet(width=config.net_width, head=config.disparity_head)
     pose = PoseExpNet(
         num_sources=config.sequence_length - 1,
         width=config.net_width,
