@@ -201,8 +201,8 @@ def measure_static(seeds: list[int], frames: int) -> None:
 
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
-#: as it is), "prior": synthetic street sequences trained beside the video (``prior_sequences``)
-#: and "objective": ObjectiveConfig fields changed from the quick recipe's.
+#: as it is), "prior": synthetic street sequences trained beside the video (``prior_sequences``),
+#: "objective": ObjectiveConfig fields changed from the quick recipe's and "disparity_head" DispNet's head.
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
     "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
@@ -248,6 +248,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "strides": (4, 8, 16),
         "prior": 12,
         "objective": {"automask": True, "min_reprojection": True},
+    },
+    "strides 4, 8, 16 + 12 street sequences, exp head": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "disparity_head": "exp",
     },
 }
 
@@ -305,6 +310,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         learning_rate = options.pop("learning_rate", base.learning_rate)
         trains = options.pop("train", True)
         prior = options.pop("prior", 0)
+        head = options.pop("disparity_head", base.disparity_head)
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         t0 = time.perf_counter()
         try:
@@ -318,6 +324,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             height=size[0],
             width=size[1],
             learning_rate=learning_rate,
+            disparity_head=head,
             objective=objective,
             init_from=init_from,
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),

@@ -1,14 +1,16 @@
-"""The benchmark scripts: the GPU script's commands on the CPU at a tiny size, and depth_relief.
+"""The benchmark scripts: the GPU script's commands on the CPU at a tiny size, depth_relief, disparity_head.
 
 ``benchmarks/bench_gpu.sh`` runs only where a CUDA GPU is, which is rarely where the
 code changes; these tests keep its commands in step with the scripts they call
 (variant names, flags) and check the arithmetic of the tables they print: each
 baseline's ratio to itself is 1, and every ratio is the quotient of the times in
-its row. ``benchmarks/depth_relief.py`` is checked on maps of known shape and relief.
+its row. ``benchmarks/depth_relief.py`` is checked on maps of known shape and relief,
+``benchmarks/disparity_head.py``'s statistics on maps of known saturation and spread.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import re
 import shlex
@@ -233,3 +235,51 @@ def test_count_traffic_counts_operations_and_the_bytes_they_move(capsys) -> None
         if clean:  # the same code on both sides: the same counts
             assert row[1] == row[2]
             assert row[5] == "1.000"
+
+
+def test_disparity_head_statistics_on_known_maps() -> None:
+    from benchmarks.disparity_head import relative_spread, saturated_share
+
+    sigmoid = torch.tensor([9.95, 5.0, 9.92, 0.5, 9.90, 10.0])  # sigmoid > 0.99: 9.95, 9.92, 10.0
+    assert saturated_share(sigmoid, "sigmoid") == pytest.approx(0.5)
+    exp = torch.tensor([5.01e-3, 5010.0, 5.01, 100.0])  # at either bound: the first two
+    assert saturated_share(exp, "exp") == pytest.approx(0.5)
+    assert relative_spread(torch.full((1, 1, 4, 4), 3.0)) == 0.0
+    assert relative_spread(torch.tensor([1.0, 3.0])) == pytest.approx(2**0.5 / 2)
+
+
+def test_disparity_head_cases_are_the_recipes_they_name(tmp_path) -> None:
+    from benchmarks.disparity_head import CASES, case_config
+    from depthnormal.losses import ObjectiveConfig
+    from depthnormal.sfm import QUICK
+
+    for name in CASES:
+        config = case_config(name, 3, tmp_path)
+        assert config.seed == 3
+        assert config.disparity_head == ("exp" if ", exp" in name else "sigmoid")
+        if name.startswith("paper weights"):
+            assert config.objective.smoothness_weight == 0.5
+            assert config.objective.normal_weight == 1.0
+            assert config.learning_rate == (2e-4 if "and lr" in name else 1e-3)
+        if name.startswith("stage 1"):
+            assert (config.stage1_steps, config.stage2_steps, config.lr_decay_fraction) == (500, 0, 0.0)
+    paper = case_config("paper weights and lr, sigmoid", 0, tmp_path)
+    assert paper.objective == ObjectiveConfig()
+    quick = case_config("quick, sigmoid", 0, tmp_path)
+    assert dataclasses.replace(quick, out_dir=QUICK.out_dir) == QUICK
+    short = case_config("quick, exp", 0, tmp_path, steps=12)
+    assert (short.stage1_steps, short.stage2_steps) == (10, 2)  # 1500 : 300
+
+
+def test_disparity_head_trains_keeps_and_reuses_its_cases(tmp_path, capsys, monkeypatch) -> None:
+    from benchmarks import disparity_head
+
+    argv = ["--out", str(tmp_path), "--steps", "2", "--test-scenes", "1", "--cases", "stage 1, quick, exp"]
+    disparity_head.main(argv)
+    header, rows = _table(capsys.readouterr().out)
+    assert header[:3] == ["case", "seed", "Abs Rel"]
+    assert [row[0] for row in rows] == ["constant depth", "stage 1, quick, exp"]
+    assert len((tmp_path / "results.jsonl").read_text().splitlines()) == 1
+    monkeypatch.setattr(disparity_head, "train", lambda *a, **k: pytest.fail("a kept case was trained again"))
+    disparity_head.main(argv)
+    assert _table(capsys.readouterr().out)[1] == rows
