@@ -84,6 +84,16 @@ CASES: dict[str, dict[str, Any]] = {
         "disparity_head": "exp",
         "normalize_depth": False,
     },
+    "paper weights and lr, exp, λn = 0.02": {
+        **_PAPER,
+        "objective": {**_PAPER["objective"], "normal_weight": 0.02},
+        "disparity_head": "exp",
+    },
+    "paper weights and lr, exp, λg = 0.01": {
+        **_PAPER,
+        "objective": {**_PAPER["objective"], "gradient_weight": 0.01},
+        "disparity_head": "exp",
+    },
     "paper weights, lr 1e-3, exp": {"objective": _PAPER["objective"], "disparity_head": "exp"},
     "paper weights + SSIM, lr 1e-3, exp": {
         "objective": {**_PAPER["objective"], "ssim_weight": 0.85},
@@ -115,7 +125,7 @@ def case_config(name: str, seed: int, out: Path, steps: int | None = None) -> Tr
 
 
 def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in name.replace("λs", "ls")).strip("_")
+    return "".join(c if c.isascii() and c.isalnum() else "_" for c in name.replace("λ", "l")).strip("_")
 
 
 def saturated_share(disparity: Tensor, head: str) -> float:

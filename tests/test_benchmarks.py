@@ -259,7 +259,8 @@ def test_disparity_head_cases_are_the_recipes_they_name(tmp_path) -> None:
         assert config.disparity_head == ("exp" if ", exp" in name else "sigmoid")
         if name.startswith("paper weights"):
             assert config.objective.smoothness_weight == 0.5
-            assert config.objective.normal_weight == 1.0
+            assert config.objective.normal_weight == (0.02 if "λn" in name else 1.0)
+            assert config.objective.lambda_g == (0.01 if "λg" in name else 0.5)
             assert config.learning_rate == (2e-4 if "and lr" in name else 1e-3)
         if name.startswith("stage 1"):
             assert (config.stage1_steps, config.stage2_steps, config.lr_decay_fraction) == (500, 0, 0.0)
