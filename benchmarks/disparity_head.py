@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -231,7 +232,7 @@ def main(argv: list[str] | None = None) -> None:
             rows.append(_row(name, seed, kept[key]))
     header = ["case", "seed", "Abs Rel", "δ<1.25", "normal median°", "depth order ρ", "saturated", "spread"]
     print(markdown_table(header, rows))
-    command = " ".join(sys.argv[1:] if argv is None else argv)
+    command = shlex.join(sys.argv[1:] if argv is None else argv)
     scored = f"{args.test_scenes} held-out street scenes"
     print(f"\n{scored}; `python -m benchmarks.disparity_head {command}`; {machine()}")
 
