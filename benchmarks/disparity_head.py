@@ -25,6 +25,8 @@ Usage::
     python -m benchmarks.disparity_head --cases "quick, sigmoid;quick, exp" --seeds 0 1 2
     python -m benchmarks.disparity_head --steps 4 --test-scenes 2              # smoke test
 
+``--rst FILE`` also writes the table as a reStructuredText list-table (the docs' includes).
+
 Each finished (case, seed) is kept in ``<out>/results.jsonl`` and reused by a later
 run (``--fresh`` retrains), so cases can be trained by separate one-thread processes
 before a last run prints the table of all of them.
@@ -44,7 +46,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from benchmarks.harness import machine, markdown_table
+from benchmarks.harness import machine, markdown_table, rst_table
 from benchmarks.reproduce import TEST_BASE_SEED
 from depthnormal.losses import ObjectiveConfig
 from depthnormal.sfm import (
@@ -207,6 +209,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=None, help="every case shortened to this many steps")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--fresh", action="store_true", help="retrain kept cases")
+    parser.add_argument("--rst", type=Path, default=None, help="also write the table here (a docs include)")
     args = parser.parse_args(argv)
     names = list(CASES) if args.cases is None else args.cases
     unknown = [name for name in names if name not in CASES]
@@ -235,6 +238,8 @@ def main(argv: list[str] | None = None) -> None:
     command = shlex.join(sys.argv[1:] if argv is None else argv)
     scored = f"{args.test_scenes} held-out street scenes"
     print(f"\n{scored}; `python -m benchmarks.disparity_head {command}`; {machine()}")
+    if args.rst is not None:
+        args.rst.write_text(rst_table(header, rows, f"{scored}, {machine()}"))
 
 
 if __name__ == "__main__":

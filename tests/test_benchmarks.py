@@ -282,5 +282,8 @@ def test_disparity_head_trains_keeps_and_reuses_its_cases(tmp_path, capsys, monk
     assert [row[0] for row in rows] == ["constant depth", "stage 1, quick, exp"]
     assert len((tmp_path / "results.jsonl").read_text().splitlines()) == 1
     monkeypatch.setattr(disparity_head, "train", lambda *a, **k: pytest.fail("a kept case was trained again"))
-    disparity_head.main(argv)
+    disparity_head.main([*argv, "--rst", str(tmp_path / "table.inc")])
     assert _table(capsys.readouterr().out)[1] == rows
+    table = (tmp_path / "table.inc").read_text()
+    assert table.startswith(".. list-table:: 1 held-out street scenes")
+    assert f"   * - stage 1, quick, exp\n     - 0\n     - {rows[1][2]}\n" in table
