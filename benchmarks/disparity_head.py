@@ -27,6 +27,11 @@ Usage::
 
 ``--rst FILE`` also writes the table as a reStructuredText list-table (the docs' includes).
 
+With two seeds or more, each exp case is also paired with its sigmoid twin: the
+mean per-seed difference with a 95 % bootstrap interval
+(:func:`~depthnormal.sfm.paired.paired_difference`) for Abs Rel, δ < 1.25 and the
+median normal error.
+
 Each finished (case, seed) is kept in ``<out>/results.jsonl`` and reused by a later
 run (``--fresh`` retrains), so cases can be trained by separate one-thread processes
 before a last run prints the table of all of them.
@@ -58,6 +63,7 @@ from depthnormal.sfm import (
     train,
 )
 from depthnormal.sfm.models import _EXP_DISP_AT_ZERO, _EXP_LOG_BOUND, DispNet
+from depthnormal.sfm.paired import paired_difference
 from depthnormal.synthetic import SyntheticEvaluation
 
 _STAGE1 = {"stage1_steps": 500, "stage2_steps": 0, "lr_decay_fraction": 0.0}
@@ -196,6 +202,33 @@ def _row(name: str, seed: int | str, record: dict[str, float]) -> list[str]:
     ]
 
 
+#: The metrics of the paired table: key, name.
+PAIRED_METRICS = {"abs_rel": "Abs Rel", "a1": "δ<1.25", "normal_median": "normal median°"}
+
+
+def paired_rows(
+    names: list[str], seeds: list[int], kept: dict[str, dict[str, Any]], key: Any
+) -> list[list[str]]:
+    """Each exp case against its sigmoid twin over ``seeds``: mean difference, 95 % paired bootstrap interval.
+
+    ``key(name, seed)`` finds a record in ``kept``. A case is paired when its name with
+    "exp" for "sigmoid" is among ``names`` too, and there are at least two seeds.
+    """
+    rows = []
+    for name in names:
+        twin = name.replace(", exp", ", sigmoid")
+        if twin == name or twin not in names or len(seeds) < 2:
+            continue
+        for metric, label in PAIRED_METRICS.items():
+            exp = [kept[key(name, s)][metric] for s in seeds]
+            sigmoid = [kept[key(twin, s)][metric] for s in seeds]
+            d = paired_difference(exp, sigmoid)
+            star = " *" if d.excludes_zero() else ""
+            per_seed = " / ".join(f"{a - b:+.3f}" for a, b in zip(exp, sigmoid, strict=True))
+            rows.append([name, label, f"{d.mean:+.4f}", f"[{d.low:+.4f}, {d.high:+.4f}]{star}", per_seed])
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -238,8 +271,16 @@ def main(argv: list[str] | None = None) -> None:
     command = shlex.join(sys.argv[1:] if argv is None else argv)
     scored = f"{args.test_scenes} held-out street scenes"
     print(f"\n{scored}; `python -m benchmarks.disparity_head {command}`; {machine()}")
+    paired_header = ["case", "metric", "exp - sigmoid", "95 % interval", "per seed"]
+    paired = paired_rows(names, args.seeds, kept, lambda n, s: _key(n, s, args.steps, args.test_scenes))
+    if paired:
+        print("\nPaired by seed, each exp case against its sigmoid twin (* the interval excludes 0):\n")
+        print(markdown_table(paired_header, paired))
     if args.rst is not None:
-        args.rst.write_text(rst_table(header, rows, f"{scored}, {machine()}"))
+        text = rst_table(header, rows, f"{scored}, {machine()}")
+        if paired:
+            text += "\n" + rst_table(paired_header, paired, "paired by seed (* the interval excludes 0)")
+        args.rst.write_text(text)
 
 
 if __name__ == "__main__":

@@ -287,3 +287,25 @@ def test_disparity_head_trains_keeps_and_reuses_its_cases(tmp_path, capsys, monk
     table = (tmp_path / "table.inc").read_text()
     assert table.startswith(".. list-table:: 1 held-out street scenes")
     assert f"   * - stage 1, quick, exp\n     - 0\n     - {rows[1][2]}\n" in table
+
+
+def test_disparity_head_pairs_each_exp_case_with_its_sigmoid_twin() -> None:
+    from benchmarks.disparity_head import paired_rows
+
+    abs_rel = {
+        ("quick, exp", 0): 0.20,
+        ("quick, exp", 1): 0.18,
+        ("quick, sigmoid", 0): 0.22,
+        ("quick, sigmoid", 1): 0.21,
+    }
+    kept = {f"{n}/{s}": {"abs_rel": v, "a1": 0.5, "normal_median": 40.0} for (n, s), v in abs_rel.items()}
+    rows = paired_rows(["quick, sigmoid", "quick, exp"], [0, 1], kept, lambda n, s: f"{n}/{s}")
+    assert [row[:3] for row in rows] == [
+        ["quick, exp", "Abs Rel", "-0.0250"],
+        ["quick, exp", "δ<1.25", "+0.0000"],
+        ["quick, exp", "normal median°", "+0.0000"],
+    ]
+    assert rows[0][4] == "-0.020 / -0.030"
+    assert rows[0][3].endswith("*")  # both seeds lower: the bootstrap interval excludes 0
+    assert paired_rows(["quick, exp"], [0, 1], kept, lambda n, s: f"{n}/{s}") == []  # no twin
+    assert paired_rows(["quick, sigmoid", "quick, exp"], [0], kept, lambda n, s: f"{n}/{s}") == []  # one seed
