@@ -27,7 +27,7 @@ Usage::
 
 ``--rst FILE`` also writes the table as a reStructuredText list-table (the docs' includes).
 
-With two seeds or more, each exp case is also paired with its sigmoid twin: the
+With three seeds or more, each exp case is also paired with its sigmoid twin: the
 mean per-seed difference with a 95 % bootstrap interval
 (:func:`~depthnormal.sfm.paired.paired_difference`) for Abs Rel, δ < 1.25 and the
 median normal error.
@@ -212,12 +212,13 @@ def paired_rows(
     """Each exp case against its sigmoid twin over ``seeds``: mean difference, 95 % paired bootstrap interval.
 
     ``key(name, seed)`` finds a record in ``kept``. A case is paired when its name with
-    "exp" for "sigmoid" is among ``names`` too, and there are at least two seeds.
+    "exp" for "sigmoid" is among ``names`` too, and there are at least three seeds (with two,
+    a bootstrap interval is only the two differences' range).
     """
     rows = []
     for name in names:
         twin = name.replace(", exp", ", sigmoid")
-        if twin == name or twin not in names or len(seeds) < 2:
+        if twin == name or twin not in names or len(seeds) < 3:
             continue
         for metric, label in PAIRED_METRICS.items():
             exp = [kept[key(name, s)][metric] for s in seeds]
@@ -235,7 +236,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--out", type=Path, default=Path("runs/disparity_head"))
     parser.add_argument(
-        "--cases", type=lambda s: s.split(";"), default=None, help="semicolon-separated subset"
+        "--cases",
+        type=lambda s: [c.strip() for c in s.split(";")],
+        default=None,
+        help="semicolon-separated subset",
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--test-scenes", type=int, default=16)

@@ -292,20 +292,21 @@ def test_disparity_head_trains_keeps_and_reuses_its_cases(tmp_path, capsys, monk
 def test_disparity_head_pairs_each_exp_case_with_its_sigmoid_twin() -> None:
     from benchmarks.disparity_head import paired_rows
 
+    exp, sigmoid = [0.20, 0.18, 0.19], [0.22, 0.21, 0.20]
     abs_rel = {
-        ("quick, exp", 0): 0.20,
-        ("quick, exp", 1): 0.18,
-        ("quick, sigmoid", 0): 0.22,
-        ("quick, sigmoid", 1): 0.21,
+        **{("quick, exp", s): v for s, v in enumerate(exp)},
+        **{("quick, sigmoid", s): v for s, v in enumerate(sigmoid)},
     }
     kept = {f"{n}/{s}": {"abs_rel": v, "a1": 0.5, "normal_median": 40.0} for (n, s), v in abs_rel.items()}
-    rows = paired_rows(["quick, sigmoid", "quick, exp"], [0, 1], kept, lambda n, s: f"{n}/{s}")
+    key = lambda n, s: f"{n}/{s}"  # noqa: E731
+    rows = paired_rows(["quick, sigmoid", "quick, exp"], [0, 1, 2], kept, key)
     assert [row[:3] for row in rows] == [
-        ["quick, exp", "Abs Rel", "-0.0250"],
+        ["quick, exp", "Abs Rel", "-0.0200"],
         ["quick, exp", "δ<1.25", "+0.0000"],
         ["quick, exp", "normal median°", "+0.0000"],
     ]
-    assert rows[0][4] == "-0.020 / -0.030"
-    assert rows[0][3].endswith("*")  # both seeds lower: the bootstrap interval excludes 0
-    assert paired_rows(["quick, exp"], [0, 1], kept, lambda n, s: f"{n}/{s}") == []  # no twin
-    assert paired_rows(["quick, sigmoid", "quick, exp"], [0], kept, lambda n, s: f"{n}/{s}") == []  # one seed
+    assert rows[0][4] == "-0.020 / -0.030 / -0.010"
+    assert rows[0][3].endswith("*")  # every seed lower: the bootstrap interval excludes 0
+    assert not rows[1][3].endswith("*")
+    assert paired_rows(["quick, exp"], [0, 1, 2], kept, key) == []  # no twin
+    assert paired_rows(["quick, sigmoid", "quick, exp"], [0, 1], kept, key) == []  # two seeds
