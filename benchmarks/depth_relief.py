@@ -35,7 +35,6 @@ from benchmarks.harness import markdown_table
 from depthnormal.metrics import depth_metrics
 from depthnormal.metrics.depth import evaluated_pixels
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
-from depthnormal.sfm.models import DispNet
 from depthnormal.sfm.predict import predict_depth
 from depthnormal.sfm.restore import read_run_checkpoint
 
@@ -72,9 +71,7 @@ def main(argv: list[str] | None = None) -> None:
 
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
-    disp_net.load_state_dict(restored.disp_net)
-    disp_net.eval()
+    disp_net = restored.depth_network()
     data = FrameFolderEvaluation(args.frames, args.depth)
     sums = dict.fromkeys(("abs_rel", "log_corr", "relief", "best_gain"), 0.0)
     constant = 0.0

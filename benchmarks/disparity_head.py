@@ -62,7 +62,7 @@ from depthnormal.sfm import (
     evaluate_predictor,
     train,
 )
-from depthnormal.sfm.models import _EXP_DISP_AT_ZERO, _EXP_LOG_BOUND, DispNet
+from depthnormal.sfm.models import _DISP_SCALE, _EXP_DISP_AT_ZERO, _EXP_LOG_BOUND, _MIN_DISP, DispNet
 from depthnormal.sfm.paired import paired_difference
 from depthnormal.synthetic import SyntheticEvaluation
 
@@ -140,7 +140,7 @@ def _slug(name: str) -> str:
 def saturated_share(disparity: Tensor, head: str) -> float:
     """The share of pixels where ``head``'s output is at its limit (sigmoid > 0.99, or the exp bound)."""
     if head == "sigmoid":
-        return float((disparity > 10.0 * 0.99 + 0.01).double().mean())
+        return float((disparity > _DISP_SCALE * 0.99 + _MIN_DISP).double().mean())
     log_disparity = torch.log(disparity.double() / _EXP_DISP_AT_ZERO)
     return float((log_disparity.abs() >= _EXP_LOG_BOUND - 1e-6).double().mean())
 

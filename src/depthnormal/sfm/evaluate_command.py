@@ -178,7 +178,6 @@ def _run_evaluate(args: argparse.Namespace) -> int:
         metrics_table,
         write_results,
     )
-    from depthnormal.sfm.models import DispNet
     from depthnormal.sfm.restore import read_run_checkpoint
     from depthnormal.sfm.rundir import check_writable_folder
 
@@ -189,9 +188,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
     check_writable_folder(out, "--out")
     config = restored.config
-    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
-    disp_net.load_state_dict(restored.disp_net)
-    disp_net.eval()
+    disp_net = restored.depth_network()
     size = (config.height, config.width)
     options: dict[str, Any] = {
         "batch_size": args.batch_size,

@@ -27,6 +27,7 @@ by :func:`count_parameters` (the paper quotes 34 million in total).
 from __future__ import annotations
 
 import math
+import typing
 from typing import Literal
 
 import torch
@@ -160,7 +161,7 @@ class DispNet(nn.Module):
         super().__init__()
         if not width > 0:
             raise ValueError(f"width must be positive, got {width}")
-        if head not in ("sigmoid", "exp"):
+        if head not in typing.get_args(DisparityHead):
             raise ValueError(f"head must be 'sigmoid' or 'exp', got {head!r}")
         self.width = width
         self.head = head

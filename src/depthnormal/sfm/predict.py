@@ -186,7 +186,6 @@ def add_predict(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_predict(args: argparse.Namespace) -> int:
-    from depthnormal.sfm.models import DispNet
     from depthnormal.sfm.preflight import require_pillow
     from depthnormal.sfm.restore import read_run_checkpoint
     from depthnormal.sfm.rundir import check_writable_folder
@@ -204,9 +203,7 @@ def _run_predict(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not empty: choose another folder, or give --overwrite")
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    disp_net = DispNet(width=config.net_width, head=config.disparity_head)
-    disp_net.load_state_dict(restored.disp_net)
-    disp_net.eval()
+    disp_net = restored.depth_network()
     done = predict_frames(
         disp_net,
         (config.height, config.width),

@@ -58,6 +58,20 @@ class RunCheckpoint:
     optimizer: dict[str, Any] | None = None
     rng: dict[str, Any] | None = None
 
+    def depth_network(self) -> DispNet:
+        """DispNet of the run's width and head with these weights, in evaluation mode.
+
+        Example:
+            >>> config = TrainConfig(net_width=0.125, disparity_head="exp")
+            >>> weights = DispNet(width=0.125, head="exp").state_dict()
+            >>> net = RunCheckpoint(Path("run/checkpoint.pt"), 0, config, weights).depth_network()
+            >>> net.head, net.training
+            ('exp', False)
+        """
+        net = DispNet(width=self.config.net_width, head=self.config.disparity_head)
+        net.load_state_dict(self.disp_net)
+        return net.eval()
+
 
 def read_run_checkpoint(
     path: str | os.PathLike[str],
