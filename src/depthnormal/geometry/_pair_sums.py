@@ -45,15 +45,27 @@ __all__: list[str] = []
 Pair = tuple[Offset, Offset]
 
 
+def _neighbors(d: Tensor, pairs: tuple[Pair, ...], s: int) -> dict[Offset, Tensor]:
+    """``D(x + s o)`` for every offset ``o`` of the pairs: views of one zero-padded copy.
+
+    Zero outside the image, where the pair weights are zero. One padded copy, not a
+    shift per neighbor: eager it is one pass instead of eight, and compiled it is the
+    form that measured faster (the benchmarks page, *Compiled forms*). Forward and
+    backward each pad, so a compiled joint graph has no neighbor map of the forward's
+    to keep for the backward.
+    """
+    padded = F.pad(d, (s, s, s, s))
+    height, width = d.shape[-2:]
+    return {
+        (du, dv): padded[..., s + dv * s : s + dv * s + height, s + du * s : s + du * s + width]
+        for pair in pairs
+        for du, dv in pair
+    }
+
+
 def _forward_sums(d: Tensor, weights: tuple[Tensor, ...], pairs: tuple[Pair, ...], s: int) -> list[Tensor]:
-    neighbor: dict[Offset, Tensor] = {}
-    step: dict[Offset, Tensor] = {}
-    for pair in pairs:
-        for o in pair:
-            if o not in neighbor:
-                # Zero outside the image, where the pair weights are zero.
-                neighbor[o] = shift(d, o, s)
-                step[o] = neighbor[o] - d
+    neighbor = _neighbors(d, pairs, s)
+    step = {o: d_o - d for o, d_o in neighbor.items()}
     p_sum = q_sum = s_sum = None
     for (o0, o1), w in zip(pairs, weights, strict=True):
         (du0, dv0), (du1, dv1) = o0, o1
@@ -78,16 +90,7 @@ def _backward_sums(
     g_q: Tensor,
     g_s: Tensor,
 ) -> Tensor:
-    # Neighbors read from one zero-padded copy, not by the forward's shifts: under
-    # torch.compile the joint graph would otherwise merge the two and keep every
-    # neighbor map alive from the forward to the backward.
-    padded = F.pad(d, (s, s, s, s))
-    height, width = d.shape[-2:]
-    neighbor = {
-        (du, dv): padded[..., s + dv * s : s + dv * s + height, s + du * s : s + du * s + width]
-        for pair in pairs
-        for du, dv in pair
-    }
+    neighbor = _neighbors(d, pairs, s)
     # s (dv g_P + du g_Q) for an offset (du, dv) of a pair, as a map times an integer:
     # the 8 offsets need only g_P, g_Q and, for the diagonals, their sum and difference.
     combined: dict[str, Tensor] = {}

@@ -106,14 +106,17 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
     (:mod:`depthnormal._edges`) into ``alpha``, one division fewer per offset. The
     difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
     ``x - o``, so only one offset of each opposite pair is computed (on the padded
-    grid) and the other is a shifted view of it. Reads outside the image see the
-    replicated border and must be masked by the caller.
+    grid) and the other is a shifted view of it. Where ``x + o`` lies outside the image
+    the value is finite but meaningless (the replicated border eager, 0 compiled) and
+    must be masked by the caller.
 
     The image is treated as a constant (no gradient flows to it), which is how every
     op here uses it: as a guide for the edge weights, never as a prediction.
     """
     with torch.no_grad():
         s = scale
+        if torch.compiler.is_compiling():
+            return _interior_differences(image, offsets, s)
         padded = F.pad(image, (s, s, s, s), mode="replicate")
         hp, wp = padded.shape[-2:]
         h, w = hp - 2 * s, wp - 2 * s
@@ -133,6 +136,33 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
             if opposite in offsets:
                 out[opposite] = diff[..., s - dv - r0 : s - dv - r0 + h, s - du - c0 : s - du - c0 + w]
         return out
+
+
+def _interior_differences(image: Tensor, offsets: tuple[Offset, ...], s: int) -> dict[Offset, Tensor]:
+    """:func:`image_differences` from slices of the image itself, zero where ``x + o`` is outside.
+
+    The compiled form: each difference is taken between two slices of the image and
+    zero-padded once as a one-channel map, instead of reading a replicate-padded copy
+    of the image; compiled, it measured faster (the benchmarks page, *Compiled forms*),
+    eager it did not.
+    """
+    h, w = image.shape[-2:]
+    out: dict[Offset, Tensor] = {}
+    for o in offsets:
+        if o in out:
+            continue
+        du, dv = o[0] * s, o[1] * s
+        # The pixels x whose x + o lies inside: rows r0..r1-1, columns c0..c1-1.
+        r0, r1 = max(0, -dv), h - max(0, dv)
+        c0, c1 = max(0, -du), w - max(0, du)
+        moved = image[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
+        diff = (moved - image[..., r0:r1, c0:c1]).abs().sum(dim=1, keepdim=True)
+        out[o] = F.pad(diff, (c0, w - c1, r0, h - r1))
+        opposite = (-o[0], -o[1])
+        if opposite in offsets:
+            # |I(x - o) - I(x)| is the map of +o at x - o: the same block, moved by +o.
+            out[opposite] = F.pad(diff, (c0 + du, w - c1 - du, r0 + dv, h - r1 - dv))
+    return out
 
 
 # Relative weights are floored at exp(-60) ~ 1e-26 of a pixel's largest: far below any

@@ -132,7 +132,10 @@ def _pair_weights(
 ) -> list[Tensor]:
     """Per-pair weights ``(B or 1, 1, H, W)``: the 0/1 pair masks times edge weights."""
     if differences is None:
-        return masks  # without an image the weights are the 0/1 masks themselves
+        # Without an image the weights are the 0/1 masks themselves. Compiled, a stack
+        # makes the compiler write them once; fused into the sums, each use of a mask
+        # recomputes it from index tests against the border (measured 1.5x the time).
+        return list(torch.stack(masks).unbind(0)) if torch.compiler.is_compiling() else masks
     dissimilarity = [differences[p0] + differences[p1] for p0, p1 in pairs]
     return shifted_exp_weights(dissimilarity, masks, alpha)
 
