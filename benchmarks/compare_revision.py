@@ -20,9 +20,9 @@ gradients, so that a speed-up that changes the numbers is seen.
 
 Cases (forward + backward, gradients to the depths as in training):
 
-* ``layers``: ``depth_to_normal`` (edge-aware, 8 neighbours) and the training path
-  ``depth_to_normal -> normal_to_depth`` at full scale, and that path without a guide
-  image (uniform weights);
+* ``layers``: ``depth_to_normal`` (edge-aware, 8 neighbours; and without a guide
+  image) and the training path ``depth_to_normal -> normal_to_depth`` at full scale,
+  and that path without a guide image (uniform weights);
 * ``objective``: the 4-scale objective, Eq. 7 baseline and Eq. 9 full model, 2 source
   views, and the time the d-n terms add (the median over rounds of the paired
   difference).
@@ -136,6 +136,9 @@ def _cases(
         def normals_of(d: torch.Tensor) -> torch.Tensor:
             return lib.depth_to_normal(d, K, target).square().sum()
 
+        def plain_normals_of(d: torch.Tensor) -> torch.Tensor:
+            return lib.depth_to_normal(d, K).square().sum()
+
         def chain_of(d: torch.Tensor) -> torch.Tensor:
             return lib.normal_to_depth(d, lib.depth_to_normal(d, K, target), K, target).sum()
 
@@ -144,6 +147,7 @@ def _cases(
 
         layers = {
             "depth_to_normal": normals_of,
+            "depth_to_normal (no image)": plain_normals_of,
             "d2n -> n2d (training path)": chain_of,
             "d2n -> n2d (no image)": plain_chain_of,
         }

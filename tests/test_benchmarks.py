@@ -169,6 +169,7 @@ def test_compare_revision_times_an_exported_copy_beside_the_working_tree(capsys)
     labels = [row[0] for row in rows]
     assert labels == [
         "depth_to_normal",
+        "depth_to_normal (no image)",
         "d2n -> n2d (training path)",
         "d2n -> n2d (no image)",
         "objective, Eq. 7 baseline",
