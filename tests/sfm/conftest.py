@@ -1,11 +1,13 @@
 """Fixtures of the pipeline tests: a tiny configuration, runs and a KITTI raw tree, each built once."""
 
 import dataclasses
+import shutil
 from pathlib import Path
 
 import pytest
 
 from depthnormal.sfm import TrainConfig, train
+from depthnormal.sfm.data import prepare_kitti
 from depthnormal.synthetic import render_sequence
 from depthnormal.synthetic.export import write_kitti_raw
 
@@ -96,3 +98,33 @@ def raw_tree(tmp_path_factory, kitti_size):
     sequences = [render_sequence("street", seed, 6, *kitti_size) for seed in (0, 1, 2)]
     drives = write_kitti_raw(root, sequences, first_drive=1, hold_frames=[2])
     return root, sequences, drives
+
+
+# The data fault tests (test_faults_data.py, test_faults_raw.py).
+
+
+@pytest.fixture
+def raw(raw_tree, tmp_path) -> Path:
+    """A private copy of the KITTI raw tree (3 drives of 7 frames at 32 x 104, camera 2)."""
+    return Path(shutil.copytree(raw_tree[0], tmp_path / "raw"))
+
+
+@pytest.fixture(scope="session")
+def prepared_tree(raw_tree, kitti_size, tmp_path_factory) -> Path:
+    """The raw tree prepared once (PNG strips, half the snippets in val with ground truth)."""
+    out = tmp_path_factory.mktemp("faults") / "prepared"
+    prepare_kitti(
+        raw_tree[0], out, height=kitti_size[0], width=kitti_size[1], val_fraction=0.5, image_format="png"
+    )
+    return out
+
+
+@pytest.fixture
+def prepared(prepared_tree, tmp_path) -> Path:
+    """A private copy of the prepared tree."""
+    return Path(shutil.copytree(prepared_tree, tmp_path / "prepared"))
+
+
+@pytest.fixture(scope="session")
+def checkpoint(stage1_run) -> Path:
+    return Path(stage1_run.checkpoint)
