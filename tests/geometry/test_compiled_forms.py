@@ -32,10 +32,13 @@ def _reference_differences(image: torch.Tensor, offset: tuple[int, int], s: int)
 
 @pytest.mark.parametrize("dilation", [1, 2, 3])
 @pytest.mark.parametrize("offsets", [OFFSETS_8, OFFSETS_4, ((1, 0), (1, 1), (0, -1))], ids=["8", "4", "3"])
-def test_interior_differences_are_the_differences_inside_and_zero_outside(offsets, dilation):
+def test_compiled_image_differences_are_the_differences_inside_and_zero_outside(
+    offsets, dilation, monkeypatch
+):
     image = torch.rand(2, 3, 9, 11, generator=torch.Generator().manual_seed(dilation), dtype=torch.float64)
     eager = _stencil.image_differences(image, offsets, dilation)
-    compiled_form = _stencil._interior_differences(image, offsets, dilation)
+    monkeypatch.setattr(torch.compiler, "is_compiling", lambda: True)  # the compiled form, run eagerly
+    compiled_form = _stencil.image_differences(image, offsets, dilation)
     assert set(compiled_form) == set(eager) == set(offsets)
     for o in offsets:
         reference = _reference_differences(image, o, dilation)

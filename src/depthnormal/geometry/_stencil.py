@@ -105,8 +105,8 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
     A channel *sum*: callers fold the ``1 / C`` of the channel mean in the edge weight
     (:mod:`depthnormal._edges`) into ``alpha``, one division fewer per offset. The
     difference is symmetric, ``|I(x - o) - I(x)|`` is the map of ``+o`` read at
-    ``x - o``, so only one offset of each opposite pair is computed (on the padded
-    grid) and the other is a shifted view of it. Where ``x + o`` lies outside the image
+    ``x - o``, so only one offset of each opposite pair is computed and the other is
+    the same block read shifted. Where ``x + o`` lies outside the image
     the value is finite but meaningless (the replicated border eager, 0 compiled) and
     must be masked by the caller.
 
@@ -115,54 +115,39 @@ def image_differences(image: Tensor, offsets: tuple[Offset, ...], scale: int) ->
     """
     with torch.no_grad():
         s = scale
-        if torch.compiler.is_compiling():
-            return _interior_differences(image, offsets, s)
-        padded = F.pad(image, (s, s, s, s), mode="replicate")
-        hp, wp = padded.shape[-2:]
-        h, w = hp - 2 * s, wp - 2 * s
+        height, width = image.shape[-2:]
+        # Eager, the differences are taken on a replicate-padded copy of the image and
+        # each map is a view of them. Compiled, they are taken between two slices of the
+        # image itself and each map is zero-padded once: that form measured faster
+        # compiled and slower eager (the benchmarks page, *Compiled forms*).
+        margin = 0 if torch.compiler.is_compiling() else s
+        grid = F.pad(image, (s, s, s, s), mode="replicate") if margin else image
+        grid_height, grid_width = grid.shape[-2:]
         out: dict[Offset, Tensor] = {}
         for o in offsets:
             if o in out:
                 continue
             du, dv = o[0] * s, o[1] * s
-            # Rows/cols a of the padded grid where a and a + o both lie inside it.
-            r0, r1 = max(0, -dv), hp - max(0, dv)
-            c0, c1 = max(0, -du), wp - max(0, du)
-            moved = padded[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
-            diff = (moved - padded[..., r0:r1, c0:c1]).abs_().sum(dim=1, keepdim=True)
-            # Image pixel x sits at padded a = x + s; its -o neighbor's map is read at a - o.
-            out[o] = diff[..., s - r0 : s - r0 + h, s - c0 : s - c0 + w]
+            # Rows/cols a of the grid where a and a + o both lie inside it.
+            r0, r1 = max(0, -dv), grid_height - max(0, dv)
+            c0, c1 = max(0, -du), grid_width - max(0, du)
+            moved = grid[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
+            diff = (moved - grid[..., r0:r1, c0:c1]).abs_().sum(dim=1, keepdim=True)
+            # Pixel x sits at grid a = x + margin, that is at diff[a - (r0, c0)]; its
+            # -o neighbor's difference is the map of +o read at a - o.
+            out[o] = _window(diff, margin - r0, margin - c0, height, width)
             opposite = (-o[0], -o[1])
             if opposite in offsets:
-                out[opposite] = diff[..., s - dv - r0 : s - dv - r0 + h, s - du - c0 : s - du - c0 + w]
+                out[opposite] = _window(diff, margin - r0 - dv, margin - c0 - du, height, width)
         return out
 
 
-def _interior_differences(image: Tensor, offsets: tuple[Offset, ...], s: int) -> dict[Offset, Tensor]:
-    """:func:`image_differences` from slices of the image itself, zero where ``x + o`` is outside.
-
-    The compiled form: each difference is taken between two slices of the image and
-    zero-padded once as a one-channel map, instead of reading a replicate-padded copy
-    of the image; compiled, it measured faster (the benchmarks page, *Compiled forms*),
-    eager it did not.
-    """
-    h, w = image.shape[-2:]
-    out: dict[Offset, Tensor] = {}
-    for o in offsets:
-        if o in out:
-            continue
-        du, dv = o[0] * s, o[1] * s
-        # The pixels x whose x + o lies inside: rows r0..r1-1, columns c0..c1-1.
-        r0, r1 = max(0, -dv), h - max(0, dv)
-        c0, c1 = max(0, -du), w - max(0, du)
-        moved = image[..., r0 + dv : r1 + dv, c0 + du : c1 + du]
-        diff = (moved - image[..., r0:r1, c0:c1]).abs().sum(dim=1, keepdim=True)
-        out[o] = F.pad(diff, (c0, w - c1, r0, h - r1))
-        opposite = (-o[0], -o[1])
-        if opposite in offsets:
-            # |I(x - o) - I(x)| is the map of +o at x - o: the same block, moved by +o.
-            out[opposite] = F.pad(diff, (c0 + du, w - c1 - du, r0 + dv, h - r1 - dv))
-    return out
+def _window(x: Tensor, top: int, left: int, height: int, width: int) -> Tensor:
+    """The ``height x width`` map whose pixel ``(v, u)`` is ``x[..., v + top, u + left]``, 0 outside ``x``."""
+    rows, cols = x.shape[-2:]
+    if top >= 0 and left >= 0 and top + height <= rows and left + width <= cols:
+        return x[..., top : top + height, left : left + width]
+    return F.pad(x, (-left, left + width - cols, -top, top + height - rows))
 
 
 # Relative weights are floored at exp(-60) ~ 1e-26 of a pixel's largest: far below any
