@@ -1,0 +1,152 @@
+"""Slow hand-held videos of the ``room`` family, as a phone records them.
+
+The videos of :mod:`benchmarks.frames_study`: 4:3 frames through a 65 degree lens
+(:func:`phone_intrinsics`), a room camera slowed to a fraction of the room family's
+hand-held pace (:func:`slowed`), frames at rest first, and sensor noise
+(:func:`hand_held_video`); the median optical flow that says how far such a camera
+moves a frame (:func:`median_flow`), and the frame-to-frame change that static-frame
+dropping measures, printed for frames at rest and moving cameras
+(:func:`measure_static`, ``python -m benchmarks.frames_study --measure-static``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import math
+
+import numpy as np
+import torch
+from PIL import Image
+
+from benchmarks.harness import machine, markdown_table
+from depthnormal.sfm.data.frames import STATIC_THRESHOLD, frame_changes
+from depthnormal.synthetic import SyntheticSequence, Trajectory, Wave, make_scene, render_frame
+
+# The videos: 4:3 frames, fx = fy for a 65 degree horizontal field of view (a phone's main camera).
+VIDEO_SIZE = (192, 256)
+TRAIN_SIZE = (96, 128)
+HIGH_SIZE = (192, 256)
+NOISE = 2.0 / 255.0  # sensor noise (standard deviation) of every frame, re-drawn per frame
+
+
+def phone_intrinsics(height: int, width: int) -> torch.Tensor:
+    """A 65 degree horizontal field of view, square pixels, the principal point at the centre."""
+    f = (width / 2) / math.tan(math.radians(65.0) / 2)
+    return torch.tensor(
+        [[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]], dtype=torch.float64
+    )
+
+
+def slowed(trajectory: Trajectory, speed: float) -> Trajectory:
+    """The same path at ``speed`` times the pace: every sinusoid's frequency and the drift scaled."""
+
+    def scale(waves: tuple[Wave, ...]) -> tuple[Wave, ...]:
+        return tuple(Wave(w.amplitude, w.frequency * speed, w.phase) for w in waves)
+
+    return Trajectory(
+        trajectory.position,
+        tuple(v * speed for v in trajectory.velocity),  # type: ignore[arg-type]
+        scale(trajectory.position_waves),
+        trajectory.angles,
+        scale(trajectory.angle_waves),
+    )
+
+
+def hand_held_video(
+    seed: int,
+    frames: int,
+    speed: float,
+    static: int,
+    size: tuple[int, int] = VIDEO_SIZE,
+    noise: float = NOISE,
+) -> SyntheticSequence:
+    """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames."""
+    scene = make_scene("room", seed)
+    scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
+    moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
+    poses = torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
+    K = phone_intrinsics(*size).float()
+    rendered = {}
+    for k in range(frames):
+        key = max(0, k - static)
+        if key not in rendered:
+            rendered[key] = render_frame(scene, poses[k], K, *size)
+    views = [rendered[max(0, k - static)] for k in range(frames)]
+    generator = torch.Generator().manual_seed(seed)
+    images = torch.stack([v.image for v in views])
+    images = (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
+    return SyntheticSequence(
+        images=images,
+        depth=torch.stack([v.depth for v in views]),
+        normals=torch.stack([v.normals for v in views]),
+        labels=torch.stack([v.labels for v in views]),
+        planar=torch.stack([v.planar for v in views]),
+        world_to_camera=poses,
+        intrinsics=K,
+        family="room",
+        seed=seed,
+    )
+
+
+def median_flow(video: SyntheticSequence, width: int = 128, start: int = 0) -> float:
+    """Median optical flow (pixels a frame at ``width`` pixels wide) of the frames from ``start`` on."""
+    h, w = video.images.shape[-2:]
+    K = video.intrinsics.double()
+    v, u = torch.meshgrid(
+        torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
+    )
+    rays = torch.linalg.inv(K) @ torch.stack([u, v, torch.ones_like(u)]).reshape(3, -1)
+    flows = []
+    for t in range(start, len(video) - 1):
+        points = rays * video.depth[t].double().reshape(1, -1)
+        T = video.relative_pose(t, t + 1).double()
+        moved = K @ (T[:3, :3] @ points + T[:3, 3:])
+        uv = moved[:2] / moved[2:]
+        flows.append((uv - (K @ rays)[:2]).norm(dim=0))
+    return float(torch.cat(flows).median()) * width / w
+
+
+def _jpeg(image: torch.Tensor, quality: int = 90) -> torch.Tensor:
+    array = (image.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
+    buffer = io.BytesIO()
+    Image.fromarray(array).save(buffer, format="JPEG", quality=quality)
+    buffer.seek(0)
+    return torch.from_numpy(np.asarray(Image.open(buffer).convert("RGB")).copy()).permute(2, 0, 1)
+
+
+def measure_static(seeds: list[int], frames: int) -> None:
+    """Print frame_changes for frames at rest (with noise) and moving cameras, at the training size."""
+    from depthnormal.sfm.data._io import resize
+
+    rows = []
+    cases: list[tuple[str, float, int, bool]] = [
+        ("at rest, noise 2/255, PNG", 0.0, frames, False),
+        ("at rest, noise 2/255, JPEG q90", 0.0, frames, True),
+        ("speed 0.1", 0.1, 0, False),
+        ("speed 0.2", 0.2, 0, False),
+        ("speed 0.5", 0.5, 0, False),
+        ("speed 1 (the room family)", 1.0, 0, False),
+    ]
+    for name, speed, static, jpeg in cases:
+        changes, flows = [], []
+        for seed in seeds:
+            video = hand_held_video(seed, frames, max(speed, 1e-9), static)
+            if speed > 0:
+                flows.append(median_flow(video))
+            images = [
+                _jpeg(im) if jpeg else (im * 255 + 0.5).floor().clamp(0, 255).to(torch.uint8)
+                for im in video.images
+            ]
+            small = torch.stack([resize(im.float() / 255, TRAIN_SIZE) for im in images])
+            cached = (small * 255).round().to(torch.uint8)
+            changes.append(frame_changes(cached))
+        c = torch.cat(changes)
+        flow = f"{np.median(flows):.2f}" if flows else "0"
+        rows.append([name, flow, f"{c.min():.4f}", f"{c.median():.4f}", f"{c.max():.4f}"])
+    print(
+        f"{machine()}; room seeds {seeds}, {frames} frames, {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video cached at "
+        f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]}; STATIC_THRESHOLD = {STATIC_THRESHOLD}\n"
+    )
+    header = ["frames", "median flow px/frame at 128 wide", "change min", "change median", "change max"]
+    print(markdown_table(header, rows))

@@ -1,0 +1,70 @@
+"""The slow hand-held videos of the frames study, and the study's own bookkeeping."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+import torch
+
+from benchmarks import frames_study
+from benchmarks.hand_held import NOISE, hand_held_video, median_flow, phone_intrinsics, slowed
+from depthnormal.synthetic import SyntheticSequence, make_scene
+
+
+def test_a_slowed_path_passes_the_same_poses_later() -> None:
+    # At half the pace, frame 2k is where the original camera was at frame k.
+    trajectory = make_scene("room", 3).trajectory
+    centers, angles = trajectory.centers_and_angles(20)
+    slow_centers, slow_angles = slowed(trajectory, 0.5).centers_and_angles(40)
+    torch.testing.assert_close(slow_centers[::2], centers, rtol=0, atol=1e-12)
+    torch.testing.assert_close(slow_angles[::2], angles, rtol=0, atol=1e-12)
+    assert not torch.allclose(slow_centers[1:40:2], centers)  # the frames between are new poses
+
+
+def test_a_hand_held_video_rests_then_moves_under_sensor_noise() -> None:
+    video = hand_held_video(5, frames=6, speed=0.25, static=3, size=(24, 32))
+    poses = video.world_to_camera
+    assert torch.equal(poses[0], poses[1])
+    assert torch.equal(poses[1], poses[2])
+    assert not torch.allclose(poses[3], poses[4])
+    assert torch.equal(video.depth[0], video.depth[2])  # one rendering behind the frames at rest
+    # Frames at rest differ only by the noise of each (clamped at 0 and 1, so a little less).
+    difference = (video.images[0] - video.images[1]).std()
+    assert 0.8 * 2**0.5 * NOISE < difference < 1.05 * 2**0.5 * NOISE
+
+
+def test_median_flow_of_a_camera_sliding_past_a_wall() -> None:
+    # A fronto-parallel wall at depth Z and a camera translating sideways by b a frame:
+    # every pixel moves by fx * b / Z, whatever its position.
+    frames, h, w, depth, step = 4, 12, 16, 2.5, 0.05
+    K = phone_intrinsics(h, w)
+    poses = torch.eye(4, dtype=torch.float64).repeat(frames, 1, 1)
+    poses[:, 0, 3] = -step * torch.arange(frames, dtype=torch.float64)
+    video = SyntheticSequence(
+        images=torch.zeros(frames, 3, h, w),
+        depth=torch.full((frames, 1, h, w), depth),
+        normals=torch.zeros(frames, 3, h, w),
+        labels=torch.zeros(frames, 1, h, w, dtype=torch.int64),
+        planar=torch.ones(frames, 1, h, w, dtype=torch.bool),
+        world_to_camera=poses,
+        intrinsics=K,
+        family="room",
+        seed=0,
+    )
+    expected = float(K[0, 0]) * step / depth
+    assert median_flow(video, width=w) == pytest.approx(expected, rel=1e-9)
+    assert median_flow(video, width=2 * w) == pytest.approx(2 * expected, rel=1e-9)
+
+
+def test_the_study_counts_the_snippets_it_trains_on(tmp_path, capsys) -> None:
+    frames_study.main(
+        ["--steps", "2", "--frames", "20", "--out", str(tmp_path), "--variants", "strides 1, 2, 4"]
+    )
+    printed = capsys.readouterr().out
+    # 20 frames at strides 1, 2 and 4: 18 + 16 + 12 snippets of 3 frames.
+    rows = re.findall(r"\| strides 1, 2, 4 +\| 46 \(20 of 20 frames\) +\| ([0-9.]+) ", printed)
+    assert len(rows) == 2  # the held-out video and the training video
+    constants = re.findall(r"\| constant depth +\| +\| ([0-9.]+) ", printed)
+    assert len(constants) == 2
+    assert constants[0] != constants[1]
