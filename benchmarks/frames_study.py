@@ -16,7 +16,10 @@ variants start instead from a network trained on the synthetic street scenes
 names its checkpoint), at the quick recipe's learning rate or at 1e-4, and one row
 scores that network as it is. The "+ N street sequences" variants train on the video's
 snippets and those of N synthetic street sequences together
-(:func:`~depthnormal.sfm.data.with_synthetic_prior`, ``prior_sequences``). The script
+(:func:`~depthnormal.sfm.data.with_synthetic_prior`, ``prior_sequences``); "+ N walked
+rooms" those of N synthetic rooms walked through (``prior_scenes="rooms"``,
+:func:`~depthnormal.sfm.data.walked_rooms`), and "+ N street sequences + N walked rooms"
+both. The script
 prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
 (:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
@@ -67,7 +70,7 @@ from depthnormal.sfm import (
     evaluate_predictor,
     train,
 )
-from depthnormal.sfm.data.build import with_synthetic_prior
+from depthnormal.sfm.data import with_synthetic_prior
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.preflight import initial_weights
@@ -75,7 +78,8 @@ from depthnormal.synthetic.export import write_frames
 
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
-#: as it is), "prior": synthetic street sequences trained beside the video (``prior_sequences``),
+#: as it is), "prior": synthetic sequences trained beside the video (``prior_sequences``; of the
+#: ``prior_scenes``, street by default),
 #: "objective": ObjectiveConfig fields changed from the quick recipe's and "disparity_head" DispNet's head.
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
@@ -122,6 +126,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "strides": (4, 8, 16),
         "prior": 12,
         "objective": {"automask": True, "min_reprojection": True},
+    },
+    "strides 4, 8, 16 + 12 walked rooms": {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "rooms"},
+    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "prior_scenes": "street+rooms",
     },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
@@ -184,6 +194,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         learning_rate = options.pop("learning_rate", base.learning_rate)
         trains = options.pop("train", True)
         prior = options.pop("prior", 0)
+        prior_scenes = options.pop("prior_scenes", "street")
         head = options.pop("disparity_head", base.disparity_head)
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         t0 = time.perf_counter()
@@ -207,8 +218,8 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             label = f"{len(snippets)} ({sum(len(k) for k in snippets.kept)} of {args.frames} frames)"
             data = snippets
             if prior:
-                data = with_synthetic_prior(snippets, prior, size, seed=train_seed)
-                label += f" + {len(data) - len(snippets)} street"
+                data = with_synthetic_prior(snippets, prior, size, seed=train_seed, scenes=prior_scenes)
+                label += f" + {len(data) - len(snippets)} {prior_scenes}"
             result = train(config, progress=False, datasets=(data, None), overwrite=True)
             disp_net = result.disp_net
             timings.append(

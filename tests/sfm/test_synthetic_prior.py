@@ -8,7 +8,7 @@ import torch
 from depthnormal.sfm import TrainConfig, load_config
 from depthnormal.sfm.cli import main
 from depthnormal.sfm.data import FrameFolder, build_datasets, with_synthetic_prior
-from depthnormal.sfm.data.build import PRIOR_FRAMES
+from depthnormal.sfm.data.prior import PRIOR_FRAMES
 from depthnormal.sfm.step import collate
 from depthnormal.synthetic import SyntheticSnippets, render_sequence
 from depthnormal.synthetic.export import write_frames

@@ -220,6 +220,7 @@ _ADDED_FIELDS = {
     "init_from": None,
     "prior_sequences": 0,
     "disparity_head": "sigmoid",
+    "prior_scenes": "street",
 }
 
 

@@ -41,6 +41,8 @@ from depthnormal.sfm.models import DisparityHead
 DataSource = Literal["synthetic", "kitti", "frames"]
 #: Synthetic scene family of a run; ``"mixed"`` alternates street and room over the sequences.
 Family = Literal["street", "room", "mixed"]
+#: The synthetic scenes of a frames run's prior: street sequences, rooms walked through, or both.
+PriorScenes = Literal["street", "rooms", "street+rooms"]
 #: Device of a run.
 Device = Literal["cpu", "cuda"]
 
@@ -84,11 +86,16 @@ class TrainConfig:
             pixels wide) exceeds this; 0.003 is measured to drop frames at rest only
             (:data:`~depthnormal.sfm.data.frames.STATIC_THRESHOLD`). None: keep every
             frame. Frames only.
-        prior_sequences: also train on the snippets of this many synthetic street
-            sequences (10 frames each, rendered at the run's size, seeds from
-            ``seed``), shuffled in with the video's: a prior from other scenes. Slow
-            hand-held video otherwise admits a depth with near and far swapped, which
-            its frames cannot tell from the true one. 0: the video alone. Frames only.
+        prior_sequences: also train on the snippets of this many synthetic
+            sequences of each of the ``prior_scenes`` (10 frames each, rendered at the
+            run's size, seeds from ``seed``), shuffled in with the video's: a prior
+            from other scenes. Slow hand-held video otherwise admits a depth with near
+            and far swapped, which its frames cannot tell from the true one. 0: the
+            video alone. Frames only.
+        prior_scenes: the synthetic scenes of the prior: ``"street"`` (a car
+            driving), ``"rooms"`` (rooms walked through, seen through the video's
+            camera) or ``"street+rooms"`` (``prior_sequences`` of each). Frames only;
+            needs ``prior_sequences``.
         height: image height (a multiple of 8).
         width: image width (a multiple of 8).
         net_width: channel multiplier of both networks (1.0 = the paper's).
@@ -191,6 +198,7 @@ class TrainConfig:
     frame_strides: tuple[int, ...] | None = None
     static_threshold: float | None = None
     prior_sequences: int = 0
+    prior_scenes: PriorScenes = "street"
     height: int = 64
     width: int = 208
     net_width: float = 0.25

@@ -87,6 +87,10 @@ def _check_frames_fields(config: Any) -> None:
             raise ValueError(f"frame_strides must be distinct, got {strides}")
         if config.frame_stride != 1:
             raise ValueError("give frame_stride or frame_strides, not both")
+    if config.prior_scenes != "street" and config.prior_sequences == 0:
+        raise ValueError(
+            f"prior_scenes={config.prior_scenes!r} needs prior_sequences (how many sequences of each), got 0"
+        )
     if config.static_threshold is not None and not (0 <= config.static_threshold < float("inf")):
         raise ValueError(
             f"static_threshold must be a finite number >= 0 or None, got {config.static_threshold}"
@@ -106,6 +110,7 @@ DATA_FIELDS: dict[str, tuple[str, ...]] = {
     "frame_strides": ("frames",),
     "static_threshold": ("frames",),
     "prior_sequences": ("frames",),
+    "prior_scenes": ("frames",),
 }
 
 #: The fields that only the synthetic scenes use.

@@ -4,69 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from torch import Tensor
-from torch.utils.data import ConcatDataset, Dataset
+from torch.utils.data import Dataset
 
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation, _NoItemsError
-
-#: What a training item needs; the synthetic scenes also carry ground truth, which
-#: frames have not, and a batch holds the keys its items share.
-_SNIPPET_KEYS = ("target", "sources", "intrinsics")
-
-#: Frames per sequence of the synthetic prior.
-PRIOR_FRAMES = 10
-
-
-class _Snippets(Dataset):
-    """The training keys of another dataset's items."""
-
-    def __init__(self, data: Dataset) -> None:
-        self.data = data
-
-    def __len__(self) -> int:
-        return len(self.data)  # type: ignore[arg-type]
-
-    def __getitem__(self, index: int) -> dict[str, Tensor]:
-        item = self.data[index]
-        return {key: item[key] for key in _SNIPPET_KEYS}
-
-
-def with_synthetic_prior(
-    frames: Dataset,
-    sequences: int,
-    size: tuple[int, int],
-    *,
-    sequence_length: int = 3,
-    seed: int = 0,
-) -> Dataset:
-    """A video's snippets, then those of ``sequences`` synthetic street sequences.
-
-    The sequences have :data:`PRIOR_FRAMES` frames each, rendered at ``size``
-    ``(H, W)`` with snippets of ``sequence_length`` frames at frame stride 1 (the
-    street camera moves about a metre a frame), seeds from ``seed``. Items keep
-    ``target``, ``sources`` and ``intrinsics`` only. The training sampler shuffles
-    over both, so batches mix them in proportion to their numbers of snippets.
-    :func:`build_datasets` calls it for ``TrainConfig.prior_sequences``.
-
-    Example:
-        >>> video = [{"target": 0, "sources": 0, "intrinsics": 0, "name": "000001"}]
-        >>> data = with_synthetic_prior(video, 2, (16, 48))
-        >>> len(data), sorted(data[0]), tuple(data[1]["sources"].shape)
-        (17, ['intrinsics', 'sources', 'target'], (2, 3, 16, 48))
-    """
-    from depthnormal.synthetic import SyntheticSnippets
-
-    street = SyntheticSnippets(
-        sequences,
-        PRIOR_FRAMES,
-        sequence_length,
-        size[0],
-        size[1],
-        families=("street",),
-        base_seed=seed,
-    )
-    return ConcatDataset([_Snippets(frames), _Snippets(street)])
+from depthnormal.sfm.data.prior import with_synthetic_prior
 
 
 def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
@@ -83,7 +25,8 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
     size, with its intrinsics, strides (:attr:`~depthnormal.sfm.TrainConfig.snippet_strides`)
     and static-frame threshold, and no validation set (a video's ground truth, where
     there is any, is for ``depthnormal evaluate --data frames``); with
-    ``prior_sequences``, :func:`with_synthetic_prior` of it.
+    ``prior_sequences``, :func:`~depthnormal.sfm.data.prior.with_synthetic_prior` of it
+    (the scenes of ``prior_scenes``).
 
     Example:
         >>> from depthnormal.sfm import TrainConfig
@@ -137,6 +80,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
             (config.height, config.width),
             sequence_length=config.sequence_length,
             seed=config.seed,
+            scenes=config.prior_scenes,
         )
         return prior, None
     train_set = KittiPrepared(config.data_dir, "train", config.sequence_length, (config.height, config.width))
