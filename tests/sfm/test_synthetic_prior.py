@@ -84,7 +84,7 @@ def test_a_prior_needs_frames_and_a_count(tmp_path, one_line_error):
 
 def test_configurations_from_before_the_prior_load_without_it(tmp_path):
     old = TrainConfig(data="frames", data_dir="v", seed=4).to_dict()
-    del old["prior_sequences"]
+    del old["prior_sequences"], old["prior_scenes"]
     path = tmp_path / "config.json"
     path.write_text(json.dumps({"format": 3, "depthnormal_version": "0.1.0", **old}))
     assert load_config(path) == TrainConfig(data="frames", data_dir="v", seed=4)

@@ -1,7 +1,5 @@
 """``prior_scenes``: synthetic rooms walked through, beside or instead of the street prior."""
 
-import json
-
 import pytest
 import torch
 
@@ -128,11 +126,3 @@ def test_prior_scenes_from_the_command_line(video, tmp_path, one_line_error):
     assert main(["train", "--prior-scenes", "rooms", "--out-dir", str(tmp_path / "refused")]) == 2
     assert "--prior-scenes applies only to --data frames, not --data synthetic" in one_line_error()
     assert not (tmp_path / "refused").exists()
-
-
-def test_configurations_from_before_the_prior_scenes_load_with_the_street(tmp_path):
-    old = TrainConfig(data="frames", data_dir="v", prior_sequences=3).to_dict()
-    del old["prior_scenes"]
-    path = tmp_path / "config.json"
-    path.write_text(json.dumps({"format": 3, "depthnormal_version": "0.1.0", **old}))
-    assert load_config(path) == TrainConfig(data="frames", data_dir="v", prior_sequences=3)
