@@ -27,11 +27,10 @@ def video(tmp_path_factory):
 
 def test_the_camera_walks_forward_on_its_hand_held_path():
     seed = PRIOR_ROOM_SEEDS + 3
-    standing, _ = make_scene("room", seed).trajectory.centers_and_angles(PRIOR_FRAMES)
+    standing, standing_angles = make_scene("room", seed).trajectory.centers_and_angles(PRIOR_FRAMES)
     centers, angles = _walked_room(seed).trajectory.centers_and_angles(PRIOR_FRAMES)
     forward = WALK_STEP * torch.arange(PRIOR_FRAMES, dtype=torch.float64)
     torch.testing.assert_close(centers - standing, torch.stack([0 * forward, 0 * forward, forward], 1))
-    _, standing_angles = make_scene("room", seed).trajectory.centers_and_angles(PRIOR_FRAMES)
     torch.testing.assert_close(angles, standing_angles)
 
 
