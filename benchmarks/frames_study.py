@@ -34,6 +34,7 @@ Usage::
     python -m benchmarks.frames_study --variants "strides 4, 8, 16;strides 8, 16, 32"   # some rows
     python -m benchmarks.frames_study --train-seed 1 --variants "strides 4, 8, 16"  # another training seed
     python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
+    python -m benchmarks.frames_study --exposure 0.02 --variants "strides 4, 8, 16"   # drifting exposure
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
 ``--measure-static`` prints the frame-to-frame change that static-frame dropping
@@ -165,8 +166,8 @@ def street_network(args: argparse.Namespace, out: Path) -> Path:
 def run_study(args: argparse.Namespace, out: Path) -> None:
     started = time.perf_counter()
     train_seed = args.seed if args.train_seed is None else args.train_seed
-    train_video = hand_held_video(args.seed, args.frames, args.speed, args.static)
-    test_video = hand_held_video(args.seed + 1000, args.test_frames, args.speed, 0)
+    train_video = hand_held_video(args.seed, args.frames, args.speed, args.static, exposure=args.exposure)
+    test_video = hand_held_video(args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure)
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
     rendered = time.perf_counter() - started
@@ -238,7 +239,8 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     print(
         f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
-        f"{flow:.2f} px/frame at 128 wide); {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
+        f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
+        f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
         f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
     )
@@ -262,6 +264,12 @@ def main(argv: list[str] | None = None) -> None:
         "--test-frames", type=int, default=None, help="frames of the test video (default: --frames / 4)"
     )
     parser.add_argument("--speed", type=float, default=0.25, help="camera pace, times the room family's")
+    parser.add_argument(
+        "--exposure",
+        type=float,
+        default=0.0,
+        help="step of the videos' drifting exposure (benchmarks.hand_held.exposure_gains; 0: none)",
+    )
     parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the videos and, by default, of training")
     parser.add_argument(

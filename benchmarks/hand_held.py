@@ -3,7 +3,8 @@
 The videos of :mod:`benchmarks.frames_study`: 4:3 frames through a 65 degree lens
 (:func:`phone_intrinsics`), a room camera slowed to a fraction of the room family's
 hand-held pace (:func:`slowed`), frames at rest first, and sensor noise
-(:func:`hand_held_video`); the median optical flow that says how far such a camera
+(:func:`hand_held_video`), optionally an exposure that drifts as a phone's automatic
+exposure does (:func:`exposure_gains`); the median optical flow that says how far such a camera
 moves a frame (:func:`median_flow`), and the frame-to-frame change that static-frame
 dropping measures, printed for frames at rest and moving cameras
 (:func:`measure_static`, ``python -m benchmarks.frames_study --measure-static``).
@@ -28,6 +29,9 @@ VIDEO_SIZE = (192, 256)
 TRAIN_SIZE = (96, 128)
 HIGH_SIZE = (192, 256)
 NOISE = 2.0 / 255.0  # sensor noise (standard deviation) of every frame, re-drawn per frame
+#: Seed offset of the exposure's random walk, so that the sensor noise draws stay those of a
+#: video without it.
+_EXPOSURE_SEED = 7_000_001
 
 
 def phone_intrinsics(height: int, width: int) -> torch.Tensor:
@@ -53,6 +57,18 @@ def slowed(trajectory: Trajectory, speed: float) -> Trajectory:
     )
 
 
+def exposure_gains(seed: int, frames: int, step: float) -> torch.Tensor:
+    """Per-frame exposure gains ``(frames,)``: a random walk in log gain, centred on a gain of 1.
+
+    ``log g_t = sum_{k <= t} e_k - mean``, with ``e_k ~ N(0, step^2)``, so two frames ``n``
+    apart differ by a factor of about ``exp(step sqrt(n))``: a phone's automatic exposure
+    hunting and the light changing while it films. ``step = 0`` gives ones.
+    """
+    generator = torch.Generator().manual_seed(seed + _EXPOSURE_SEED)
+    walk = torch.cumsum(step * torch.randn(frames, generator=generator, dtype=torch.float64), 0)
+    return torch.exp(walk - walk.mean()).float()
+
+
 def hand_held_video(
     seed: int,
     frames: int,
@@ -60,8 +76,14 @@ def hand_held_video(
     static: int,
     size: tuple[int, int] = VIDEO_SIZE,
     noise: float = NOISE,
+    exposure: float = 0.0,
 ) -> SyntheticSequence:
-    """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames."""
+    """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames.
+
+    ``exposure`` is the step of :func:`exposure_gains`: each frame's rendering is multiplied
+    by its gain before the noise is added and the result clamped to ``[0, 1]``, as a sensor
+    exposes; the depth is the rendering's. 0 (the default) leaves the frames as rendered.
+    """
     scene = make_scene("room", seed)
     scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
     moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
@@ -75,6 +97,8 @@ def hand_held_video(
     views = [rendered[max(0, k - static)] for k in range(frames)]
     generator = torch.Generator().manual_seed(seed)
     images = torch.stack([v.image for v in views])
+    if exposure > 0:
+        images = images * exposure_gains(seed, frames, exposure).view(-1, 1, 1, 1)
     images = (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
     return SyntheticSequence(
         images=images,

@@ -8,7 +8,14 @@ import pytest
 import torch
 
 from benchmarks import frames_study
-from benchmarks.hand_held import NOISE, hand_held_video, median_flow, phone_intrinsics, slowed
+from benchmarks.hand_held import (
+    NOISE,
+    exposure_gains,
+    hand_held_video,
+    median_flow,
+    phone_intrinsics,
+    slowed,
+)
 from depthnormal.synthetic import SyntheticSequence, make_scene
 
 
@@ -32,6 +39,33 @@ def test_a_hand_held_video_rests_then_moves_under_sensor_noise() -> None:
     # Frames at rest differ only by the noise of each (clamped at 0 and 1, so a little less).
     difference = (video.images[0] - video.images[1]).std()
     assert 0.8 * 2**0.5 * NOISE < difference < 1.05 * 2**0.5 * NOISE
+
+
+def test_exposure_gains_walk_in_log_gain_about_one() -> None:
+    gains = exposure_gains(3, 20000, 0.02).double()
+    log_gains = gains.log()
+    assert abs(float(log_gains.mean())) < 1e-6  # centred: a geometric mean of 1
+    for lag in (1, 25, 100):  # independent steps: the log ratio n frames apart has std step sqrt(n)
+        ratio = log_gains[lag:] - log_gains[:-lag]
+        assert float(ratio.std()) == pytest.approx(0.02 * lag**0.5, rel=0.06)
+    assert torch.equal(exposure_gains(3, 50, 0.0), torch.ones(50))
+    assert not torch.equal(exposure_gains(4, 50, 0.02), exposure_gains(3, 50, 0.02))
+
+
+def test_an_exposed_video_is_the_rendering_times_its_gains() -> None:
+    kwargs = {"frames": 5, "speed": 0.25, "static": 1, "size": (24, 32)}
+    plain = hand_held_video(2, noise=0.0, **kwargs)
+    exposed = hand_held_video(2, noise=0.0, exposure=0.1, **kwargs)
+    gains = exposure_gains(2, 5, 0.1).view(-1, 1, 1, 1)
+    torch.testing.assert_close(exposed.images, (plain.images * gains).clamp(0, 1), rtol=0, atol=1e-6)
+    assert torch.equal(exposed.depth, plain.depth)
+    # The noise draws do not depend on the exposure: the noisy frames differ by the gain only.
+    noisy, noisy_exposed = hand_held_video(2, **kwargs), hand_held_video(2, exposure=0.1, **kwargs)
+    noise = noisy.images - plain.images
+    inside = (noisy.images > 0) & (noisy.images < 1) & (noisy_exposed.images > 0) & (noisy_exposed.images < 1)
+    torch.testing.assert_close(
+        noisy_exposed.images[inside], (plain.images * gains + noise)[inside], rtol=0, atol=1e-6
+    )
 
 
 def test_median_flow_of_a_camera_sliding_past_a_wall() -> None:
