@@ -19,7 +19,8 @@ snippets and those of N synthetic street sequences together
 (:func:`~depthnormal.sfm.data.with_synthetic_prior`, ``prior_sequences``); "+ N walked
 rooms" those of N synthetic rooms walked through (``prior_scenes="rooms"``,
 :func:`~depthnormal.sfm.data.walked_rooms`), and "+ N street sequences + N walked rooms"
-both. The script
+both; ", matched exposure" trains with ``match_exposure`` (for ``--exposure``, videos whose
+exposure drifts). The script
 prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
 (:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
@@ -133,6 +134,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "strides": (4, 8, 16),
         "prior": 12,
         "prior_scenes": "street+rooms",
+    },
+    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, matched exposure": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "prior_scenes": "street+rooms",
+        "objective": {"match_exposure": True},
     },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),

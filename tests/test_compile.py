@@ -34,8 +34,13 @@ def test_inverse_warp_traces_as_one_graph_with_its_gradient():
 
 @pytest.mark.parametrize(
     "options",
-    [{}, {"automask": True}, {"min_reprojection": True, "automask": True}],
-    ids=["paper", "automask", "minimum + automask"],
+    [
+        {},
+        {"automask": True},
+        {"min_reprojection": True, "automask": True},
+        {"automask": True, "match_exposure": True},
+    ],
+    ids=["paper", "automask", "minimum + automask", "automask + matched exposure"],
 )
 def test_the_objective_traces_as_one_graph_with_its_gradient(options):
     depth, pose, target, sources, logits = inputs()

@@ -224,17 +224,18 @@ def test_a_format_2_run_keeps_its_smoothness_without_mixed_terms(state, tmp_path
 
 
 def test_a_run_from_before_the_automask_loads_without_it(state, tmp_path):
-    # Runs written before ObjectiveConfig.min_reprojection and .automask used neither.
+    # Runs written before ObjectiveConfig.min_reprojection, .automask and .match_exposure used none.
+    added = ("min_reprojection", "automask", "match_exposure")
     old_state = {**state, "config": {**state["config"], "objective": dict(state["config"]["objective"])}}
-    del old_state["config"]["objective"]["min_reprojection"]
-    del old_state["config"]["objective"]["automask"]
+    for name in added:
+        del old_state["config"]["objective"][name]
     old = tmp_path / "before.pt"
     torch.save(old_state, old)
     objective = read_run_checkpoint(old, resume=False).config.objective
-    assert objective.min_reprojection is False
-    assert objective.automask is False
+    assert all(getattr(objective, name) is False for name in added)
     (tmp_path / "config.json").write_text(json.dumps({"format": CHECKPOINT_FORMAT, **old_state["config"]}))
-    assert load_config(tmp_path / "config.json").objective.automask is False
+    objective = load_config(tmp_path / "config.json").objective
+    assert all(getattr(objective, name) is False for name in added)
 
 
 def test_without_torch_safe_globals_a_format_2_checkpoint_is_refused(

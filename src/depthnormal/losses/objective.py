@@ -38,7 +38,9 @@ video where views occlude each other or the camera stands still:
 ``min_reprojection`` scores each pixel by the source view that explains it best
 (:math:`S` times the mean over pixels of the per-pixel minimum, so that identical
 views give the per-view sum), and ``automask`` leaves out the pixels that an
-unwarped source explains at least as well as the warped one.
+unwarped source explains at least as well as the warped one. A third,
+``match_exposure``, scales each warped source to the target's exposure first
+(:func:`~depthnormal.losses.exposure_gain`), for video whose brightness drifts.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ from depthnormal.geometry.normal_to_depth import normal_to_depth
 from depthnormal.geometry.warp import inverse_warp
 from depthnormal.losses._views import automask, sum_of_view_means, sum_of_view_minima
 from depthnormal.losses.explainability import explainability_loss
+from depthnormal.losses.exposure import DEFAULT_MAX_GAIN, _exposure_gain
 from depthnormal.losses.gradient import _sum_of_view_means as _gradient_view_means
 from depthnormal.losses.photometric import _photometric_error
 from depthnormal.losses.smoothness import DEFAULT_SMOOTHNESS_ALPHA, smoothness_loss
@@ -107,6 +110,12 @@ class ObjectiveConfig:
             as the warped one (static camera, objects moving with it; Godard et al.,
             2019) from the photometric and gradient terms; an extension, off in the
             paper's configuration.
+        match_exposure: scale each warped source, per channel, to the target's
+            exposure (:func:`~depthnormal.losses.exposure_gain` over the pixels the
+            warp fills) before the photometric and gradient terms, and the automask's
+            unwarped sources by their gain over the whole image: for video whose
+            exposure or white balance drifts, as a phone's does; an extension, off in
+            the paper's configuration.
         neighbors: 8 or 4, for both layers.
         max_ratio: normal-to-depth candidate ratio bound.
 
@@ -137,6 +146,7 @@ class ObjectiveConfig:
     mask_invalid: bool = True
     min_reprojection: bool = False
     automask: bool = False
+    match_exposure: bool = False
     neighbors: int = 8
     max_ratio: float = 2.0
 
@@ -306,16 +316,21 @@ class DepthNormalLoss(nn.Module):
                 poses.flatten(0, 1),
                 k if k.dim() == 2 else k.repeat_interleave(n_src, dim=0),
             )
+            images = image.repeat_interleave(n_src, dim=0)
+            if cfg.match_exposure:  # over the pixels the warp fills, whether or not they count
+                warped = warped * _exposure_gain(warped, images, valid, DEFAULT_MAX_GAIN)
             if not cfg.mask_invalid:
                 valid = None  # invalid pixels keep the warp's zeros and count in full
             weights = None if masks is None else masks.flatten(0, 1).unsqueeze(1)
-            images = image.repeat_interleave(n_src, dim=0)
             # In the working dtype (float32 for half inputs), as photometric_loss reduces.
             error_map = _photometric_error(warped, images, cfg.ssim_weight)
             identity = None
             if cfg.automask:
                 with torch.no_grad():  # the unwarped sources' errors: a mask, no gradient
-                    identity = _photometric_error(flat_sources, images, cfg.ssim_weight)
+                    unwarped = flat_sources
+                    if cfg.match_exposure:
+                        unwarped = unwarped * _exposure_gain(unwarped, images, None, DEFAULT_MAX_GAIN)
+                    identity = _photometric_error(unwarped, images, cfg.ssim_weight)
             # Per view; the gradient term uses it too. The minimum automasks by its minima.
             kept = valid if identity is None else automask(error_map, identity, valid)
             if cfg.min_reprojection:

@@ -225,8 +225,13 @@ _ADDED_FIELDS = {
 
 
 #: The same for ObjectiveConfig: runs before ``smoothness_mixed`` smoothed without the mixed terms,
-#: and runs before ``min_reprojection`` and ``automask`` used neither.
-_ADDED_OBJECTIVE_FIELDS = {"smoothness_mixed": False, "min_reprojection": False, "automask": False}
+#: and runs before ``min_reprojection``, ``automask`` and ``match_exposure`` used none of them.
+_ADDED_OBJECTIVE_FIELDS = {
+    "smoothness_mixed": False,
+    "min_reprojection": False,
+    "automask": False,
+    "match_exposure": False,
+}
 
 
 def _with_added_fields(values: dict[str, Any]) -> dict[str, Any]:
