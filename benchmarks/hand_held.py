@@ -29,6 +29,8 @@ VIDEO_SIZE = (192, 256)
 TRAIN_SIZE = (96, 128)
 HIGH_SIZE = (192, 256)
 NOISE = 2.0 / 255.0  # sensor noise (standard deviation) of every frame, re-drawn per frame
+#: The drifting exposure of the study's ``--exposure`` runs (see :func:`exposure_gains`).
+EXPOSURE_STEP = 0.02
 #: Seed offset of the exposure's random walk, so that the sensor noise draws stay those of a
 #: video without it.
 _EXPOSURE_SEED = 7_000_001
@@ -144,18 +146,19 @@ def measure_static(seeds: list[int], frames: int) -> None:
     from depthnormal.sfm.data._io import resize
 
     rows = []
-    cases: list[tuple[str, float, int, bool]] = [
-        ("at rest, noise 2/255, PNG", 0.0, frames, False),
-        ("at rest, noise 2/255, JPEG q90", 0.0, frames, True),
-        ("speed 0.1", 0.1, 0, False),
-        ("speed 0.2", 0.2, 0, False),
-        ("speed 0.5", 0.5, 0, False),
-        ("speed 1 (the room family)", 1.0, 0, False),
+    cases: list[tuple[str, float, int, bool, float]] = [
+        ("at rest, noise 2/255, PNG", 0.0, frames, False, 0.0),
+        ("at rest, noise 2/255, JPEG q90", 0.0, frames, True, 0.0),
+        (f"at rest, exposure step {EXPOSURE_STEP}, PNG", 0.0, frames, False, EXPOSURE_STEP),
+        ("speed 0.1", 0.1, 0, False, 0.0),
+        ("speed 0.2", 0.2, 0, False, 0.0),
+        ("speed 0.5", 0.5, 0, False, 0.0),
+        ("speed 1 (the room family)", 1.0, 0, False, 0.0),
     ]
-    for name, speed, static, jpeg in cases:
+    for name, speed, static, jpeg, exposure in cases:
         changes, flows = [], []
         for seed in seeds:
-            video = hand_held_video(seed, frames, max(speed, 1e-9), static)
+            video = hand_held_video(seed, frames, max(speed, 1e-9), static, exposure=exposure)
             if speed > 0:
                 flows.append(median_flow(video))
             images = [

@@ -15,6 +15,7 @@ from depthnormal.sfm.data._io import read_image, resize
 from depthnormal.sfm.data.frames import (
     STATIC_THRESHOLD,
     FrameFolder,
+    _small,
     frame_changes,
     keyframes,
     list_sequences,
@@ -79,16 +80,20 @@ def test_strides_give_the_snippets_of_each(room, video):
         FrameFolder(video.frames, strides=(1, 4))
 
 
-def test_static_frame_dropping_drops_exactly_the_inserted_duplicates(tmp_path):
+# Per-frame exposure: 1, or drifting by 3-10 % from frame to frame as a phone's automatic exposure.
+DRIFTING_EXPOSURE = [1.0, 1.08, 0.99, 1.05, 0.95, 1.04, 0.97, 1.07, 0.98]
+
+
+@pytest.mark.parametrize("exposure", [[1.0] * 9, DRIFTING_EXPOSURE], ids=["fixed", "drifting exposure"])
+def test_static_frame_dropping_drops_exactly_the_inserted_duplicates(tmp_path, exposure):
     street = render_sequence("street", 3, 5, height=64, width=256)
     order = [0, 0, 1, 2, 2, 2, 3, 4, 4]  # a frame at rest repeats, with fresh sensor noise each time
     generator = torch.Generator().manual_seed(0)
     folder = tmp_path / "video"
     folder.mkdir()
     for k, t in enumerate(order):
-        noisy = (
-            street.images[t] + (2 / 255) * torch.randn(street.images[t].shape, generator=generator)
-        ).clamp(0, 1)
+        exposed = exposure[k] * street.images[t]
+        noisy = (exposed + (2 / 255) * torch.randn(exposed.shape, generator=generator)).clamp(0, 1)
         Image.fromarray(to_uint8(noisy)).save(folder / f"{k:03d}.png")
     calibration = tmp_path / "cam.txt"
     K = street.intrinsics
@@ -97,6 +102,10 @@ def test_static_frame_dropping_drops_exactly_the_inserted_duplicates(tmp_path):
     changes = frame_changes(every._frames[0])
     repeats = torch.tensor([b == a for a, b in itertools.pairwise(order)])
     assert changes[repeats].max() < STATIC_THRESHOLD < changes[~repeats].min()
+    if exposure == DRIFTING_EXPOSURE:  # unmatched, the exposure alone would keep every repeat
+        small = _small(every._frames[0])
+        raw = (small[1:] - small[:-1]).abs().flatten(1).mean(dim=1)
+        assert raw[repeats].min() > STATIC_THRESHOLD
     dropped = FrameFolder(folder, calibration=calibration, static_threshold=STATIC_THRESHOLD)
     assert dropped.kept == [[0, 2, 3, 6, 7]]
     assert [dropped.frame_path(0, k).name for k in range(5)] == [
@@ -113,8 +122,10 @@ def test_static_frame_dropping_drops_exactly_the_inserted_duplicates(tmp_path):
 
 
 def test_keyframes_compare_with_the_last_kept_frame():
-    # A slow drift: each step is below the threshold, the accumulated change is not.
-    frames = torch.arange(6, dtype=torch.uint8).view(6, 1, 1, 1).expand(6, 3, 4, 4) * 2
+    # A slow drift: each step is below the threshold, the accumulated change is not. The left
+    # half brightens as the right half darkens, so the mean (and the exposure gain, 1) stays.
+    steps = torch.arange(6, dtype=torch.uint8).view(6, 1, 1, 1) * 2
+    frames = torch.cat([(50 + steps).expand(6, 3, 4, 2), (50 - steps).expand(6, 3, 4, 2)], dim=-1)
     assert keyframes(frames, 3.5 / 255) == [0, 2, 4]
     assert keyframes(frames, 0.0) == list(range(6))
     with pytest.raises(ValueError, match="static_threshold"):

@@ -27,18 +27,21 @@ zero. As SfMLearner drops the static frames of KITTI (from the OXTS speed), a fr
 kept only when its mean absolute difference (images in ``[0, 1]``, at
 :data:`STATIC_WIDTH` pixels wide) to the last kept frame exceeds the threshold
 (:func:`keyframes`); the first frame is always kept. The default keeps every frame.
+The frame is first scaled to the exposure of the frame it is compared with (per
+channel, :func:`~depthnormal.losses.exposure_gain` over the whole frame), so that a
+camera at rest whose automatic exposure or white balance drifts is still at rest.
 :data:`STATIC_THRESHOLD` (0.003) is a measured choice. On rendered room video (256 x 192,
 four scenes, cached at 128 x 96, ``python -m benchmarks.frames_study --measure-static
 --frames 64``), a frame and a re-capture of it at rest with Gaussian sensor noise of
-2/255 differ by 0.0013-0.0014 (PNG) and 0.0017-0.0020 (JPEG quality 90), so 0.003 drops
-every frame at rest with a margin of 1.5; noise averages out further in frames of a
-higher native resolution. A moving camera changes more: the median frame-to-frame
-change is 0.0082 at the room family's pace (0.66 px of flow a frame at 128 pixels
-wide), 0.0034 at a fifth of it (0.15 px, the pace of real hand-held footage), 0.0023
-at a tenth. A frame is compared with the last *kept* frame, so a camera that moves
-less than the threshold from one frame to the next is not dropped but thinned: a frame
-is kept once the accumulated change exceeds it, a wider baseline where the motion is
-slow.
+2/255 differ by 0.0013-0.0014 (PNG; the same under an exposure drifting 2 % a frame)
+and 0.0017-0.0020 (JPEG quality 90), so 0.003 drops every frame at rest with a margin
+of 1.5; noise averages out further in frames of a higher native resolution. A moving
+camera changes more: the median frame-to-frame change is 0.0083 at the room family's
+pace (0.66 px of flow a frame at 128 pixels wide), 0.0034 at a fifth of it (0.15 px,
+the pace of real hand-held footage), 0.0023 at a tenth. A frame is compared with the
+last *kept* frame, so a camera that moves less than the threshold from one frame to the
+next is not dropped but thinned: a frame is kept once the accumulated change exceeds
+it, a wider baseline where the motion is slow.
 """
 
 from __future__ import annotations
@@ -59,6 +62,7 @@ from torch.utils.data import Dataset
 from depthnormal._checks import check_number, check_positive_int, check_sequence_length
 from depthnormal.formats import DataFileError
 from depthnormal.geometry.camera import scale_intrinsics
+from depthnormal.losses.exposure import DEFAULT_MAX_GAIN, _exposure_gain
 from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import image_size, read_image, resize
 
@@ -188,6 +192,10 @@ def _small(frames: Tensor) -> Tensor:
 def frame_changes(frames: Tensor) -> Tensor:
     """Mean absolute difference of each frame to the previous one, as :func:`keyframes` measures it.
 
+    Each frame is scaled to the previous one's exposure first (per channel, the ratio
+    of their means, :func:`~depthnormal.losses.exposure_gain`): a change of brightness
+    alone is no change.
+
     Args:
         frames: ``(N, 3, H, W)`` uint8.
 
@@ -196,12 +204,20 @@ def frame_changes(frames: Tensor) -> Tensor:
 
     Example:
         >>> frames = torch.zeros(3, 3, 4, 4, dtype=torch.uint8)
-        >>> frames[2] = 51
-        >>> [round(v, 6) for v in frame_changes(frames).tolist()]
-        [0.0, 0.2]
+        >>> frames[:, :, :, 2:] = 100
+        >>> frames[1] = frames[1] * 1.2       # brighter: the same frame at another exposure
+        >>> frames[2, :, :2, :] = 0           # another view: the top half darker
+        >>> [round(v, 4) for v in frame_changes(frames).tolist()]
+        [0.0, 0.1961]
     """
     small = _small(frames)
-    return (small[1:] - small[:-1]).abs().flatten(1).mean(dim=1)
+    return _matched_differences(small[1:], small[:-1])
+
+
+def _matched_differences(frames: Tensor, references: Tensor) -> Tensor:
+    """``(N,)`` mean absolute differences of ``(N, 3, h, w)`` frames, each at its reference's exposure."""
+    gains = _exposure_gain(frames, references, None, DEFAULT_MAX_GAIN)
+    return (gains * frames - references).abs().flatten(1).mean(dim=1)
 
 
 def keyframes(frames: Tensor, threshold: float) -> list[int]:
@@ -210,15 +226,18 @@ def keyframes(frames: Tensor, threshold: float) -> list[int]:
     Args:
         frames: ``(N, 3, H, W)`` uint8, in time order.
         threshold: a frame is kept when its mean absolute difference to the last kept
-            frame (images in ``[0, 1]``, at :data:`STATIC_WIDTH` pixels wide) exceeds it.
+            frame (images in ``[0, 1]``, at :data:`STATIC_WIDTH` pixels wide, the frame
+            at the other's exposure as in :func:`frame_changes`) exceeds it.
 
     Returns:
         Ascending indices, starting with 0.
 
     Example:
         >>> frames = torch.zeros(5, 3, 4, 4, dtype=torch.uint8)
-        >>> frames[2:] = 40
-        >>> frames[4] = 80
+        >>> frames[:, :, :, 2:] = 100
+        >>> frames[2:, :, :2, :] = 0          # the view changes at frame 2
+        >>> frames[3] = frames[3] // 2        # ... frame 3 is frame 2 at half the exposure
+        >>> frames[4, :, 1, :] = 200          # and frame 4 changes again
         >>> keyframes(frames, 0.01)
         [0, 2, 4]
     """
@@ -226,7 +245,7 @@ def keyframes(frames: Tensor, threshold: float) -> list[int]:
     small = _small(frames)
     kept = [0]
     for i in range(1, small.shape[0]):
-        if float((small[i] - small[kept[-1]]).abs().mean()) > threshold:
+        if float(_matched_differences(small[i : i + 1], small[kept[-1] : kept[-1] + 1])) > threshold:
             kept.append(i)
     return kept
 
