@@ -36,6 +36,7 @@ Usage::
     python -m benchmarks.frames_study --train-seed 1 --variants "strides 4, 8, 16"  # another training seed
     python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
     python -m benchmarks.frames_study --exposure 0.02 --variants "strides 4, 8, 16"   # drifting exposure
+    python -m benchmarks.frames_study --focal-error 0.15 --variants "strides 4, 8, 16"  # a rough calibration
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
 ``--measure-static`` prints the frame-to-frame change that static-frame dropping
@@ -160,6 +161,19 @@ def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
     ]
 
 
+def rough_intrinsics(K: torch.Tensor, focal_error: float) -> str | None:
+    """``"fx,fy,cx,cy"`` with the focal lengths off by ``focal_error`` (a user's rough calibration).
+
+    Training reads the video through these; evaluation uses the true camera. None for 0: the
+    frames folder's own calibration.txt.
+    """
+    if focal_error == 0:
+        return None
+    K = K.double()
+    scale = 1.0 + focal_error
+    return f"{float(K[0, 0]) * scale!r},{float(K[1, 1]) * scale!r},{float(K[0, 2])!r},{float(K[1, 2])!r}"
+
+
 def street_network(args: argparse.Namespace, out: Path) -> Path:
     """The checkpoint that the "from the street network" variants start from (trained here without one)."""
     if args.pretrained is not None:
@@ -178,6 +192,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
     rendered = time.perf_counter() - started
+    trained_intrinsics = rough_intrinsics(train_video.intrinsics, args.focal_error)
     # Read once (the ground-truth normals of every item included), shared by every variant.
     test_data = FrameFolderEvaluation(test_dir.frames, test_dir.depth)
     own_data = FrameFolderEvaluation(train_dir.frames, train_dir.depth)
@@ -207,7 +222,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         t0 = time.perf_counter()
         try:
-            snippets = FrameFolder(train_dir.frames, size=size, **options)
+            snippets = FrameFolder(train_dir.frames, size=size, intrinsics=trained_intrinsics, **options)
         except ValueError as err:  # too few frames kept for the strides: say so in the tables
             for rows in tables.values():
                 rows.append([name, f"n/a: {err}", "", "", "", ""])
@@ -247,6 +262,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
         f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
+        f"focal lengths off by {args.focal_error:+.0%} in training; "
         f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
         f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
@@ -276,6 +292,12 @@ def main(argv: list[str] | None = None) -> None:
         type=float,
         default=0.0,
         help="step of the videos' drifting exposure (benchmarks.hand_held.exposure_gains; 0: none)",
+    )
+    parser.add_argument(
+        "--focal-error",
+        type=float,
+        default=0.0,
+        help="train with fx, fy off by this fraction (0.1: 10 %% too long); evaluation uses the true ones",
     )
     parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the videos and, by default, of training")

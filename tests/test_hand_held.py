@@ -16,6 +16,7 @@ from benchmarks.hand_held import (
     phone_intrinsics,
     slowed,
 )
+from depthnormal.sfm.calibration import parse_intrinsics
 from depthnormal.synthetic import SyntheticSequence, make_scene
 
 
@@ -102,3 +103,12 @@ def test_the_study_counts_the_snippets_it_trains_on(tmp_path, capsys) -> None:
     constants = re.findall(r"\| constant depth +\| +\| ([0-9.]+) ", printed)
     assert len(constants) == 2
     assert constants[0] != constants[1]
+
+
+def test_a_rough_calibration_scales_the_focal_lengths_only() -> None:
+    K = phone_intrinsics(192, 256)
+    assert frames_study.rough_intrinsics(K, 0.0) is None  # the folder's own calibration.txt
+    rough = parse_intrinsics(frames_study.rough_intrinsics(K, 0.15))
+    expected = K.clone()
+    expected[:2, :2] *= 1.15
+    torch.testing.assert_close(rough, expected.float(), rtol=1e-7, atol=0)
