@@ -22,8 +22,9 @@ Every case is warmed up (compiled) first; then ``--repeats`` rounds each time ev
 case a few times in turn, so that the machine's drift hits all cases alike. The
 table gives the median over rounds of each round's median, and the added time is the
 median over rounds of the paired difference to the baseline of the same round.
-``--extensions`` adds the automask and the per-pixel minimum
-(``ObjectiveConfig.automask``, ``min_reprojection``) to both objectives, and
+``--extensions`` adds the automask, the automask with the per-pixel minimum and the
+matched exposure (``ObjectiveConfig.automask``, ``min_reprojection``,
+``match_exposure``) to both objectives, and
 ``--ssim-weight`` sets the photometric term's SSIM share in every case.
 Compiled cases are timed with gradients only (a forward under ``torch.no_grad``
 would compile a second graph; training runs forward+backward).
@@ -73,7 +74,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--extensions",
         action="store_true",
-        help="also time Eq. 7 and Eq. 9 with the automask, and with the automask and the per-pixel minimum",
+        help="also time Eq. 7 and Eq. 9 with the automask, with the automask and the per-pixel minimum, "
+        "and with the matched exposure",
     )
     parser.add_argument(
         "--keep-freed-memory",
@@ -130,6 +132,7 @@ def main(argv: list[str] | None = None) -> None:
             for extra, options in (
                 ("automask", {"automask": True}),
                 ("automask + minimum", {"automask": True, "min_reprojection": True}),
+                ("matched exposure", {"match_exposure": True}),
             ):
                 config = ObjectiveConfig(depth_normal=depth_normal, **options)
                 cases[f"{label} + {extra}"] = (objective(config), leaves)
