@@ -20,7 +20,8 @@ snippets and those of N synthetic street sequences together
 rooms" those of N synthetic rooms walked through (``prior_scenes="rooms"``,
 :func:`~depthnormal.sfm.data.walked_rooms`), and "+ N street sequences + N walked rooms"
 both; ", matched exposure" trains with ``match_exposure`` (for ``--exposure``, videos whose
-exposure drifts). The script
+exposure drifts), ", L1" with the paper's L1 photometric term instead of the quick recipe's
+SSIM + L1. The script
 prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
 (:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
@@ -141,6 +142,18 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "prior": 12,
         "prior_scenes": "street+rooms",
         "objective": {"match_exposure": True},
+    },
+    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, L1": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "prior_scenes": "street+rooms",
+        "objective": {"ssim_weight": 0.0},
+    },
+    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, L1, matched exposure": {
+        "strides": (4, 8, 16),
+        "prior": 12,
+        "prior_scenes": "street+rooms",
+        "objective": {"ssim_weight": 0.0, "match_exposure": True},
     },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
