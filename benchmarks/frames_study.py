@@ -80,6 +80,11 @@ from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.preflight import initial_weights
 from depthnormal.synthetic.export import write_frames
 
+#: The hand-held recipe of docs/tutorials/own_video.rst (a variant's name and options); the
+#: variants named after it change one thing.
+_HAND_HELD_RECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
+_RECIPE: dict[str, Any] = {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "street+rooms"}
+
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
 #: as it is), "prior": synthetic sequences trained beside the video (``prior_sequences``; of the
@@ -132,27 +137,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "objective": {"automask": True, "min_reprojection": True},
     },
     "strides 4, 8, 16 + 12 walked rooms": {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "rooms"},
-    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "prior_scenes": "street+rooms",
-    },
-    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, matched exposure": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "prior_scenes": "street+rooms",
-        "objective": {"match_exposure": True},
-    },
-    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, L1": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "prior_scenes": "street+rooms",
-        "objective": {"ssim_weight": 0.0},
-    },
-    "strides 4, 8, 16 + 12 street sequences + 12 walked rooms, L1, matched exposure": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "prior_scenes": "street+rooms",
+    _HAND_HELD_RECIPE: dict(_RECIPE),
+    f"{_HAND_HELD_RECIPE}, matched exposure": {**_RECIPE, "objective": {"match_exposure": True}},
+    f"{_HAND_HELD_RECIPE}, L1": {**_RECIPE, "objective": {"ssim_weight": 0.0}},
+    f"{_HAND_HELD_RECIPE}, L1, matched exposure": {
+        **_RECIPE,
         "objective": {"ssim_weight": 0.0, "match_exposure": True},
     },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
