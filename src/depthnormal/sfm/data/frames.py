@@ -27,9 +27,8 @@ zero. As SfMLearner drops the static frames of KITTI (from the OXTS speed), a fr
 kept only when its mean absolute difference (images in ``[0, 1]``, at
 :data:`STATIC_WIDTH` pixels wide) to the last kept frame exceeds the threshold
 (:func:`keyframes`); the first frame is always kept. The default keeps every frame.
-The frame is first scaled to the exposure of the frame it is compared with (per
-channel, :func:`~depthnormal.losses.exposure_gain` over the whole frame), so that a
-camera at rest whose automatic exposure or white balance drifts is still at rest.
+Each frame is first scaled to the other's exposure (:func:`~depthnormal.losses.exposure_gain`,
+per channel), so a camera at rest whose exposure or white balance drifts stays at rest.
 :data:`STATIC_THRESHOLD` (0.003) is a measured choice. On rendered room video (256 x 192,
 four scenes, cached at 128 x 96, ``python -m benchmarks.frames_study --measure-static
 --frames 64``), a frame and a re-capture of it at rest with Gaussian sensor noise of
@@ -192,9 +191,8 @@ def _small(frames: Tensor) -> Tensor:
 def frame_changes(frames: Tensor) -> Tensor:
     """Mean absolute difference of each frame to the previous one, as :func:`keyframes` measures it.
 
-    Each frame is scaled to the previous one's exposure first (per channel, the ratio
-    of their means, :func:`~depthnormal.losses.exposure_gain`): a change of brightness
-    alone is no change.
+    Each frame is first scaled to the previous one's exposure (per channel, the ratio of
+    their means, :func:`~depthnormal.losses.exposure_gain`): brightness alone is no change.
 
     Args:
         frames: ``(N, 3, H, W)`` uint8.
@@ -226,8 +224,7 @@ def keyframes(frames: Tensor, threshold: float) -> list[int]:
     Args:
         frames: ``(N, 3, H, W)`` uint8, in time order.
         threshold: a frame is kept when its mean absolute difference to the last kept
-            frame (images in ``[0, 1]``, at :data:`STATIC_WIDTH` pixels wide, the frame
-            at the other's exposure as in :func:`frame_changes`) exceeds it.
+            frame (as :func:`frame_changes` measures it) exceeds it.
 
     Returns:
         Ascending indices, starting with 0.
