@@ -21,7 +21,8 @@ rooms" those of N synthetic rooms walked through (``prior_scenes="rooms"``,
 :func:`~depthnormal.sfm.data.walked_rooms`), and "+ N street sequences + N walked rooms"
 both; ", matched exposure" trains with ``match_exposure`` (for ``--exposure``, videos whose
 exposure drifts), ", L1" with the paper's L1 photometric term instead of the quick recipe's
-SSIM + L1. The script
+SSIM + L1; ", mirrored + colour jitter" with monodepth2's augmentation (``flip_augment``,
+``color_augment=0.2``) and "+ zoom" SfMLearner's scale-crop beside it (``zoom_augment=0.15``). The script
 prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
 (:func:`~depthnormal.metrics.depth_order`, Spearman's rank correlation of predicted and
@@ -144,6 +145,14 @@ VARIANTS: dict[str, dict[str, Any]] = {
         **_RECIPE,
         "objective": {"ssim_weight": 0.0, "match_exposure": True},
     },
+    f"{_HAND_HELD_RECIPE}, mirrored + colour jitter": {
+        **_RECIPE,
+        "augment": {"flip_augment": True, "color_augment": 0.2},
+    },
+    f"{_HAND_HELD_RECIPE}, mirrored + colour jitter + zoom": {
+        **_RECIPE,
+        "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
+    },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,
@@ -222,6 +231,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         prior_scenes = options.pop("prior_scenes", "street")
         head = options.pop("disparity_head", base.disparity_head)
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
+        augment = options.pop("augment", {})
         t0 = time.perf_counter()
         try:
             snippets = FrameFolder(train_dir.frames, size=size, intrinsics=trained_intrinsics, **options)
@@ -237,6 +247,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             disparity_head=head,
             objective=objective,
             init_from=init_from,
+            **augment,
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
         )
         if trains:

@@ -221,6 +221,9 @@ _ADDED_FIELDS = {
     "prior_sequences": 0,
     "disparity_head": "sigmoid",
     "prior_scenes": "street",
+    "flip_augment": False,
+    "zoom_augment": 0.0,
+    "color_augment": 0.0,
 }
 
 

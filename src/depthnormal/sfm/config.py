@@ -124,6 +124,18 @@ class TrainConfig:
             shares its steps exactly with runs of any stage 2. See
             :func:`~depthnormal.sfm.learning_rate_at`.
         lr_decay_factor: the factor of those steps, in ``(0, 1]``.
+        flip_augment: mirror each training snippet left-right with probability 1/2,
+            its intrinsics with it (monodepth2's augmentation; see
+            :mod:`depthnormal.sfm.augment`).
+        zoom_augment: zoom each training snippet in by a factor drawn from
+            ``[1, 1 + zoom_augment]`` and keep a random window of the training size,
+            the intrinsics following (SfMLearner's scale-crop: 0.15); in ``[0, 1]``,
+            0: none.
+        color_augment: with probability 1/2 per snippet, jitter the brightness,
+            contrast and saturation of the networks' inputs by factors from
+            ``[1 - color_augment, 1 + color_augment]`` and their hue by up to
+            ``color_augment / 2`` turns, while the objective compares the frames as
+            recorded (monodepth2: 0.2); in ``[0, 1)``, 0: none.
         max_grad_norm: clip the global gradient norm of both networks to this
             value before each step (None: no clipping).
         stage1_steps: steps with the Eq. 7 objective.
@@ -214,6 +226,9 @@ class TrainConfig:
     warmup_steps: int = 0
     lr_decay_fraction: float = 0.15
     lr_decay_factor: float = 0.1
+    flip_augment: bool = False
+    zoom_augment: float = 0.0
+    color_augment: float = 0.0
     max_grad_norm: float | None = None
     stage1_steps: int = 1500
     stage2_steps: int = 300

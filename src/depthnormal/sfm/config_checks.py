@@ -65,6 +65,10 @@ def check_train_config(config: Any) -> None:
         raise ValueError(f"adam_eps must be positive, got {config.adam_eps}")
     if config.max_minutes is not None and not config.max_minutes > 0:
         raise ValueError(f"max_minutes must be positive or None, got {config.max_minutes}")
+    if not 0 <= config.zoom_augment <= 1:
+        raise ValueError(f"zoom_augment must lie in [0, 1], got {config.zoom_augment}")
+    if not 0 <= config.color_augment < 1:
+        raise ValueError(f"color_augment must lie in [0, 1), got {config.color_augment}")
     if config.max_grad_norm is not None and not config.max_grad_norm > 0:
         raise ValueError(f"max_grad_norm must be positive or None, got {config.max_grad_norm}")
     if not isinstance(config.objective, ObjectiveConfig):

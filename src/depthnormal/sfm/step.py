@@ -61,7 +61,10 @@ def training_step(
         pose_net: the pose and explainability network.
         objective: the stage's objective.
         batch: ``target`` ``(B, 3, H, W)``, ``sources`` ``(B, S, 3, H, W)`` and
-            ``intrinsics`` ``(B, 3, 3)``.
+            ``intrinsics`` ``(B, 3, 3)``; optionally ``network_target`` and
+            ``network_sources`` of the same shapes, which the networks see instead
+            while the objective compares ``target`` and ``sources`` (colour jitter,
+            :func:`~depthnormal.sfm.augment.augment_batch`).
         normalize_depth: divide each depth map by its per-image mean first (see
             :class:`~depthnormal.sfm.TrainConfig`).
         precision: ``"fp32"``, or ``"bf16"`` / ``"fp16"`` to run the networks under
@@ -88,9 +91,10 @@ def training_step(
     """
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
     precision = resolve_precision(precision, target.device)
+    network_target = batch.get("network_target", target)
     with precision_context(precision, target.device):
-        disparities = disp_net(target)
-        pose_vec, logits = pose_net(target, sources)
+        disparities = disp_net(network_target)
+        pose_vec, logits = pose_net(network_target, batch.get("network_sources", sources))
     if precision != "fp32":  # the objective computes in float32 whatever the networks did
         disparities = [d.float() for d in disparities]
         pose_vec = pose_vec.float()

@@ -57,6 +57,7 @@ from depthnormal.sfm.acceleration import (
     prepare_networks,
     resolve_precision,
 )
+from depthnormal.sfm.augment import augment_batch, augmentation_generator
 from depthnormal.sfm.checkpoint import remove_stale_temporaries, save_checkpoint, save_config
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.data.build import build_datasets
@@ -284,8 +285,18 @@ def train(
     try:
         for indices_batch in loader:
             batch = {k: v.to(device, non_blocking=True) for k, v in indices_batch.items()}
+            if config.flip_augment or config.zoom_augment or config.color_augment:
+                draws = augmentation_generator(config.seed, step, rank)  # a function of the step: resumable
+                batch = augment_batch(
+                    batch,
+                    draws,
+                    flip=config.flip_augment,
+                    zoom=config.zoom_augment,
+                    color=config.color_augment,
+                )
             if config.channels_last:
-                batch["target"] = batch["target"].contiguous(memory_format=torch.channels_last)
+                for key in {"target", "network_target"} & set(batch):
+                    batch[key] = batch[key].contiguous(memory_format=torch.channels_last)
             stage = 1 if step < config.stage1_steps else 2
             disp_net.train()
             pose_net.train()
