@@ -50,6 +50,7 @@ _RGB_TO_YIQ = torch.tensor(
     [[0.299, 0.587, 0.114], [0.595716, -0.274453, -0.321263], [0.211456, -0.522591, 0.311135]],
     dtype=torch.float64,
 )
+_YIQ_TO_RGB = torch.linalg.inv(_RGB_TO_YIQ)
 # Luma weights of the contrast and saturation blends (ITU-R BT.601, as torchvision's greyscale).
 _LUMA = (0.299, 0.587, 0.114)
 
@@ -253,12 +254,16 @@ def jitter_colors(
     mean_luma = _luma(x).mean(dim=(-2, -1), keepdim=True)
     x = (factors[1] * x + (1 - factors[1]) * mean_luma).clamp(0, 1)
     x = (factors[2] * x + (1 - factors[2]) * _luma(x)).clamp(0, 1)
-    angle = 2 * math.pi * _per_sample(hue, "hue", b, images.device).double()
+    hue = check_tensor(hue, "hue")
+    if hue.shape != (b,):
+        raise ValueError(f"hue must have one entry per snippet ({b}), got shape {tuple(hue.shape)}")
+    # The 3x3 colour matrices are made where the shifts are (the CPU, when drawn by augment_batch).
+    angle = 2 * math.pi * hue.double()
     cos, sin, zero, one = angle.cos(), angle.sin(), torch.zeros_like(angle), torch.ones_like(angle)
     rows = ((one, zero, zero), (zero, cos, -sin), (zero, sin, cos))
     rotation = torch.stack([torch.stack(row, -1) for row in rows], dim=-2)  # (B, 3, 3)
-    to_yiq = _RGB_TO_YIQ.to(images.device)
-    mixing = (torch.linalg.inv(to_yiq) @ rotation @ to_yiq).to(images.dtype)  # (B, 3, 3)
+    mixing = _YIQ_TO_RGB.to(angle.device) @ rotation @ _RGB_TO_YIQ.to(angle.device)
+    mixing = mixing.to(images.device, images.dtype, non_blocking=True)
     mixing = mixing.view(b, *([1] * (images.dim() - 4)), 3, 3)
     x = torch.einsum("...ij,...jhw->...ihw", mixing, x)
     return x.clamp(0, 1)
