@@ -311,3 +311,25 @@ def test_disparity_head_pairs_each_exp_case_with_its_sigmoid_twin() -> None:
     assert not rows[1][3].endswith("*")
     assert paired_rows(["quick, exp"], [0, 1, 2], kept, key) == []  # no twin
     assert paired_rows(["quick, sigmoid", "quick, exp"], [0, 1], kept, key) == []  # two seeds
+
+
+def test_bench_augment_times_each_transform_against_the_copy_and_the_step(capsys) -> None:
+    from benchmarks import bench_augment
+
+    bench_augment.main(["--height", "32", "--width", "64", "--net-width", "0.125", "--rounds", "1"])
+    header, rows = _table(capsys.readouterr().out)
+    assert header == ["case", "ms", "/ copy", "/ training step"]
+    names = [row[0] for row in rows]
+    transforms = ["mirroring", "zoom 0.15", "colour jitter 0.2", "all three"]
+    assert names == ["copy of the batch", *transforms, "training step (stage 1)"]
+    ms = {row[0]: float(row[1]) for row in rows}
+    copy, step = ms["copy of the batch"], ms["training step (stage 1)"]
+    assert rows[0][2] == "1.00x"
+    assert rows[-1][3] == "1.0000"
+    for name, _, per_copy, per_step in rows:
+        assert ms[name] > 0, name
+        # Printed to 1e-3 ms and the ratios to 1e-2 and 1e-4, from unrounded medians.
+        q = ms[name] / copy
+        assert float(per_copy.rstrip("x")) == pytest.approx(q, abs=5e-4 * (1 + q) / copy + 0.006), name
+        r = ms[name] / step
+        assert float(per_step) == pytest.approx(r, abs=5e-4 * (1 + r) / step + 6e-5), name
