@@ -125,8 +125,8 @@ class TrainConfig:
             :func:`~depthnormal.sfm.learning_rate_at`.
         lr_decay_factor: the factor of those steps, in ``(0, 1]``.
         flip_augment: mirror each training snippet left-right with probability 1/2,
-            its intrinsics with it (monodepth2's augmentation; see
-            :mod:`depthnormal.sfm.augment`).
+            its intrinsics with it (monodepth2's augmentation). The three
+            augmentations are :func:`~depthnormal.sfm.augment.augment_batch`'s.
         zoom_augment: zoom each training snippet in by a factor drawn from
             ``[1, 1 + zoom_augment]`` and keep a random window of the training size,
             the intrinsics following (SfMLearner's scale-crop: 0.15); in ``[0, 1]``,
