@@ -191,8 +191,9 @@ def scale_intrinsics(intrinsics: Tensor, factor: float | tuple[float, float]) ->
     .. math:: f' = f / s, \qquad c' = (c + 0.5) / s - 0.5 .
 
     ``s > 1`` downsamples, ``s < 1`` upsamples. For a resize from ``(H, W)`` to
-    ``(H', W')`` use ``factor=(H / H', W / W')``. Nothing else in the library
-    rescales intrinsics.
+    ``(H', W')`` use ``factor=(H / H', W / W')``. The one other rescaling in the
+    library is the training zoom (:func:`depthnormal.sfm.augment.zoom_snippets`), a
+    crop of a per-snippet zoom that samples with ``align_corners=True`` instead.
 
     Args:
         intrinsics: ``(3, 3)`` or ``(B, 3, 3)``.

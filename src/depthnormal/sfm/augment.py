@@ -199,6 +199,8 @@ def zoom_snippets(batch: dict[str, Tensor], zoom: Tensor, offset: Tensor) -> dic
             out[key] = resample(batch[key])
     if "normals" in batch:
         out["normals"] = F.normalize(resample(batch["normals"]), dim=1)
+    # Not scale_intrinsics: that is the align_corners=False resize rule for one scalar factor,
+    # this a per-snippet zoom about pixel centre 0 (align_corners=True) and a crop.
     K = batch["intrinsics"].clone()
     scale = zoom.to(K.dtype).view(b, 1)
     K[:, :2, :] = K[:, :2, :] * scale.unsqueeze(-1)
