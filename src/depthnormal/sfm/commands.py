@@ -73,8 +73,10 @@ def _plain(text: str) -> str:
 def _metavar(name: str, kind: type) -> str:
     if name.endswith("_dir"):
         return "DIR"
-    if name in ("intrinsics", "calibration", "init_from"):
-        return {"intrinsics": "INTRINSICS", "calibration": "FILE", "init_from": "CHECKPOINT"}[name]
+    named = {"intrinsics": "INTRINSICS", "calibration": "FILE", "init_from": "CHECKPOINT"}
+    named["distortion"] = "COEFFICIENTS"
+    if name in named:
+        return named[name]
     return {int: "N", float: "X"}.get(kind, "TEXT")
 
 

@@ -70,6 +70,10 @@ class TrainConfig:
             beside the frames is read.
         calibration: a calibration file instead: ``fx fy cx cy`` or the 9 entries of
             K, at the frames' resolution (frames only).
+        distortion: the lens's distortion as ``"k1,k2,p1,p2[,k3]"`` (OpenCV's order,
+            as ``cv2.calibrateCamera`` gives it): frames are undistorted on reading
+            into a pinhole view (:mod:`~depthnormal.sfm.lens`). None: pinhole frames.
+            Frames only.
         family: synthetic scene family: ``"street"``, ``"room"`` or ``"mixed"``
             (both, alternating over the sequences). Synthetic data only.
         train_sequences: synthetic sequences rendered for training.
@@ -177,7 +181,7 @@ class TrainConfig:
     :data:`~depthnormal.sfm.config_checks.DATA_FIELDS` names the data each data-specific field applies to
     (``family``, ``train_sequences``, ``val_sequences`` and ``frames_per_sequence``
     to the synthetic scenes, ``frame_stride`` to them and to frames, ``data_dir`` to
-    KITTI and frames, ``intrinsics``, ``calibration``, ``frame_strides``,
+    KITTI and frames, ``intrinsics``, ``calibration``, ``distortion``, ``frame_strides``,
     ``static_threshold`` and ``prior_sequences`` to frames): a configuration that sets one for other data is
     an error rather than an option silently ignored.
 
@@ -201,6 +205,7 @@ class TrainConfig:
     data_dir: str | None = None
     intrinsics: str | None = None
     calibration: str | None = None
+    distortion: str | None = None
     family: Family = "street"
     train_sequences: int = 48
     val_sequences: int = 4

@@ -14,6 +14,7 @@ from typing import Any, Literal
 from depthnormal._checks import check_sequence_length
 from depthnormal.losses.objective import ObjectiveConfig
 from depthnormal.sfm.calibration import parse_intrinsics
+from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.models import check_image_size
 
 __all__ = ["DATA_FIELDS", "SYNTHETIC_ONLY", "check_train_config"]
@@ -83,6 +84,8 @@ def _check_frames_fields(config: Any) -> None:
         raise ValueError("give intrinsics or calibration, not both")
     if config.intrinsics is not None:
         parse_intrinsics(config.intrinsics)
+    if config.distortion is not None:
+        parse_distortion(config.distortion)
     if config.frame_strides is not None:
         strides = config.frame_strides
         if not strides or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in strides):
@@ -111,6 +114,7 @@ DATA_FIELDS: dict[str, tuple[str, ...]] = {
     "data_dir": ("kitti", "frames"),
     "intrinsics": ("frames",),
     "calibration": ("frames",),
+    "distortion": ("frames",),
     "frame_strides": ("frames",),
     "static_threshold": ("frames",),
     "prior_sequences": ("frames",),

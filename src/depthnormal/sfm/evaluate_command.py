@@ -23,6 +23,7 @@ from torch.utils.data import Dataset
 from depthnormal.sfm.argtypes import depth_meters, positive_int
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.evaluate import KITTI_CROP_HELP, KITTI_CROPS
+from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import require_pillow
 
 #: The evaluation sets of ``depthnormal evaluate``.
@@ -96,6 +97,12 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
         help="a calibration file instead: fx fy cx cy, or the 9 entries of K (frames)",
     )
     p.add_argument(
+        "--distortion",
+        metavar="COEFFICIENTS",
+        help="the lens's distortion (OpenCV's order): frames and depth maps are undistorted alike and "
+        "scored in the undistorted view (frames)",
+    )
+    p.add_argument(
         "--file-list",
         type=Path,
         metavar="FILE",
@@ -147,7 +154,7 @@ def _check_evaluate_options(args: argparse.Namespace) -> None:
         wrong.append(("--crop", "--data kitti-eigen and kitti-val"))
     if args.data_dir is not None and data == "synthetic":
         wrong.append(("--data-dir", "--data kitti-eigen and kitti-val, and to --data frames"))
-    for option in ("depth_dir", "depth_scale", "intrinsics", "calibration"):
+    for option in ("depth_dir", "depth_scale", "intrinsics", "calibration", "distortion"):
         if getattr(args, option) is not None and data != "frames":
             wrong.append(("--" + option.replace("_", "-"), "--data frames"))
     if args.file_list is not None and data != "kitti-eigen":
@@ -165,6 +172,8 @@ def _check_evaluate_options(args: argparse.Namespace) -> None:
         )
     if args.intrinsics is not None and args.calibration is not None:
         raise ValueError("give --intrinsics or --calibration, not both")
+    if args.distortion is not None:
+        parse_distortion(args.distortion)
     if not args.min_depth < args.max_depth:
         raise ValueError(f"--min-depth must be below --max-depth, got {args.min_depth} and {args.max_depth}")
 
@@ -212,12 +221,15 @@ def _run_evaluate(args: argparse.Namespace) -> int:
             args.depth_dir,
             args.intrinsics,
             calibration=args.calibration,
+            distortion=args.distortion,
             depth_scale=args.depth_scale,
         )
         options.update(input_size=size)
         info.update(data_dir=str(args.data_dir), depth_dir=str(args.depth_dir), images=len(dataset))
         if args.depth_scale is not None:
             info["depth_scale"] = args.depth_scale
+        if args.distortion is not None:
+            info["distortion"] = args.distortion
     else:
         crop = args.crop or ("garg" if args.data == "kitti-eigen" else "none")
         if args.data == "kitti-eigen":

@@ -18,6 +18,10 @@ averaging, as in evaluation); its depth is resized back to the frame's resolutio
   not depend on the unknown scale.
 
 A folder of sequence folders gives the same three folders under ``<out>/<sequence>/``.
+
+With a lens's ``distortion`` (:mod:`~depthnormal.sfm.lens`), each frame is undistorted
+first, as training and evaluation read it, and the maps are those of the undistorted
+view, whose intrinsics are written beside them as ``calibration.txt`` (``fx fy cx cy``).
 """
 
 from __future__ import annotations
@@ -34,9 +38,10 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from depthnormal.geometry.depth_to_normal import depth_to_normal
-from depthnormal.sfm.calibration import folder_intrinsics
+from depthnormal.sfm.calibration import CALIBRATION_FILE, folder_intrinsics
 from depthnormal.sfm.data._io import read_image
 from depthnormal.sfm.data.frames import list_sequences
+from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
 from depthnormal.sfm.models import disparity_to_depth
 from depthnormal.viz import depth_to_rgb, normals_to_rgb, save_png
 
@@ -91,6 +96,7 @@ def predict_frames(
     intrinsics: str | Tensor | Sequence[float] | None = None,
     *,
     calibration: str | os.PathLike[str] | None = None,
+    distortion: str | Tensor | Sequence[float] | None = None,
     normals: bool = True,
 ) -> Predictions:
     """Write depth and normals of every frame of a frames folder (see the module notes).
@@ -103,6 +109,8 @@ def predict_frames(
         intrinsics: ``"fx,fy,cx,cy"`` at the frames' resolution, for the normals
             (default: ``calibration.txt`` beside the frames).
         calibration: a calibration file instead.
+        distortion: the lens's coefficients ``k1,k2,p1,p2[,k3]`` (OpenCV's order): undistort
+            each frame first (this needs the intrinsics too). None: pinhole frames.
         normals: write the normals (they need the intrinsics).
 
     Returns:
@@ -112,7 +120,8 @@ def predict_frames(
         ~depthnormal.formats.DataFileError: on a frame that is not an image or of another size than its
             sequence, or a bad calibration file (before anything is written), or a frame that cannot
             be decoded (when it is reached).
-        ValueError: on missing or malformed intrinsics (when ``normals``).
+        ValueError: on missing or malformed intrinsics (when ``normals`` or ``distortion``), or
+            malformed ``distortion``.
 
     Example:
         >>> import tempfile
@@ -128,25 +137,36 @@ def predict_frames(
     root, out = Path(root), Path(out)
     sequences = list_sequences(root)
     Ks: list[Tensor | None] = [None] * len(sequences)
-    if normals:
+    lenses: list[Undistortion | None] = [None] * len(sequences)
+    if normals or distortion is not None:
         Ks = list(
             folder_intrinsics(
                 root, [s.folder for s in sequences], [s.size for s in sequences], intrinsics, calibration
             )
         )
+    if distortion is not None:
+        coefficients = as_distortion(distortion)
+        lenses = [undistortion(K, coefficients, s.size) for K, s in zip(Ks, sequences, strict=True)]  # type: ignore[arg-type]
+        Ks = [lens.intrinsics for lens in lenses]  # type: ignore[union-attr]
     nested = len(sequences) > 1 or sequences[0].folder != root
     folders = []
     count = 0
-    for sequence, K in zip(sequences, Ks, strict=True):
+    for sequence, K, lens in zip(sequences, Ks, lenses, strict=True):
         folder = out / sequence.name if nested else out
         for name in ("depth", "depth_color") + (("normals",) if normals else ()):
             (folder / name).mkdir(parents=True, exist_ok=True)
+        if lens is not None:
+            fx, fy, cx, cy = (float(lens.intrinsics[i, j]) for i, j in ((0, 0), (1, 1), (0, 2), (1, 2)))
+            (folder / CALIBRATION_FILE).write_text(
+                f"# the undistorted view of these maps: fx fy cx cy\n{fx!r} {fy!r} {cx!r} {cy!r}\n"
+            )
         for path in sequence.frames:
             image = read_image(path)
+            image = image if lens is None else lens.image(image)
             depth = predict_depth(disp_net, image, input_size)
             np.save(folder / "depth" / f"{path.stem}.npy", depth[0].numpy().astype(np.float32))
             save_png(folder / "depth_color" / f"{path.stem}.png", depth_to_rgb(depth))
-            if K is not None:
+            if normals and K is not None:
                 normal_map = depth_to_normal(depth[None], K, image[None])[0]
                 save_png(folder / "normals" / f"{path.stem}.png", normals_to_rgb(normal_map))
             count += 1
@@ -178,7 +198,17 @@ def add_predict(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--calibration", type=Path, metavar="FILE", help="a calibration file instead: fx fy cx cy, or K's 9"
     )
-    p.add_argument("--no-normals", action="store_true", help="write depth only (no intrinsics needed)")
+    p.add_argument(
+        "--distortion",
+        metavar="COEFFICIENTS",
+        help="the lens's distortion (OpenCV's order): undistort each frame first; the maps are of the "
+        "undistorted view, whose intrinsics go to calibration.txt beside them",
+    )
+    p.add_argument(
+        "--no-normals",
+        action="store_true",
+        help="write depth only (no intrinsics needed without --distortion)",
+    )
     p.add_argument(
         "--overwrite", action="store_true", help="write into an --out folder that exists and is not empty"
     )
@@ -186,14 +216,19 @@ def add_predict(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_predict(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.lens import parse_distortion
     from depthnormal.sfm.preflight import require_pillow
     from depthnormal.sfm.restore import read_run_checkpoint
     from depthnormal.sfm.rundir import check_writable_folder
 
-    if args.no_normals and (args.intrinsics is not None or args.calibration is not None):
+    given_camera = args.intrinsics is not None or args.calibration is not None
+    if args.no_normals and args.distortion is None and given_camera:
         raise ValueError(
-            "--intrinsics and --calibration are for the normals: leave them out with --no-normals"
+            "--intrinsics and --calibration are for the normals and --distortion: leave them out with "
+            "--no-normals alone"
         )
+    if args.distortion is not None:
+        parse_distortion(args.distortion)
     if args.intrinsics is not None and args.calibration is not None:
         raise ValueError("give --intrinsics or --calibration, not both")
     require_pillow("reading the frames")
@@ -211,6 +246,7 @@ def _run_predict(args: argparse.Namespace) -> int:
         out,
         args.intrinsics,
         calibration=args.calibration,
+        distortion=args.distortion,
         normals=not args.no_normals,
     )
     what = "depth/, depth_color/" + (" and normals/" if done.normals else "")

@@ -67,6 +67,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
             config.data_dir,
             config.intrinsics,
             calibration=config.calibration,
+            distortion=config.distortion,
             size=(config.height, config.width),
             sequence_length=config.sequence_length,
             strides=config.snippet_strides,

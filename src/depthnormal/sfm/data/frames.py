@@ -9,7 +9,9 @@ have one size; sequences may differ in size when ``size`` resizes them to one.
 
 **Intrinsics** at the frames' resolution, as an ``fx,fy,cx,cy`` string or a calibration
 file (:mod:`~depthnormal.sfm.calibration`), or a ``calibration.txt`` found in each
-sequence folder or in the root.
+sequence folder or in the root. With a lens's ``distortion``, each frame is first
+undistorted at its stored resolution into the widest pinhole view it fills
+(:mod:`~depthnormal.sfm.lens`), whose intrinsics replace the given ones.
 
 **Snippets.** Frames are decoded once, resized to ``size`` (bilinear, anti-aliased,
 ``align_corners=False``) with the intrinsics rescaled by
@@ -64,6 +66,7 @@ from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.losses.exposure import DEFAULT_MAX_GAIN, _exposure_gain
 from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import image_size, read_image, resize
+from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
 
 #: File suffixes read as frames (case-insensitive).
 FRAME_SUFFIXES = (".png", ".jpg", ".jpeg")
@@ -272,6 +275,8 @@ class FrameFolder(Dataset):
         calibration: a calibration file instead (4 numbers ``fx fy cx cy`` or the 9
             of ``K``). Without either, ``calibration.txt`` in each sequence folder or in
             ``root`` is read.
+        distortion: the lens's coefficients ``k1,k2,p1,p2[,k3[,k4,k5,k6]]`` (OpenCV's
+            order; a string, numbers or a tensor), for every sequence; None: pinhole frames.
         size: ``(H, W)`` of the items (None: as stored, which every sequence must share).
         sequence_length: frames per snippet (odd, at least 3; the target in the middle).
         strides: frames between neighbouring snippet frames; several: the snippets of
@@ -315,6 +320,7 @@ class FrameFolder(Dataset):
         intrinsics: str | Tensor | Sequence[float] | None = None,
         *,
         calibration: str | os.PathLike[str] | None = None,
+        distortion: str | Tensor | Sequence[float] | None = None,
         size: tuple[int, int] | None = None,
         sequence_length: int = 3,
         strides: int | Sequence[int] = 1,
@@ -344,8 +350,11 @@ class FrameFolder(Dataset):
         self.kept: list[list[int]] = []
         self.intrinsics: list[Tensor] = []
         self._frames: list[Tensor] = []
+        coefficients = None if distortion is None else as_distortion(distortion)
         for sequence, K in zip(self.sequences, stored, strict=True):
-            frames = self._decode(sequence)
+            lens = None if coefficients is None else undistortion(K, coefficients, sequence.size)
+            K = K if lens is None else lens.intrinsics
+            frames = self._decode(sequence, lens)
             kept = (
                 list(range(len(frames))) if static_threshold is None else keyframes(frames, static_threshold)
             )
@@ -369,8 +378,8 @@ class FrameFolder(Dataset):
             for t in range(half * s, len(kept) - half * s)
         ]
 
-    def _decode(self, sequence: FrameSequence) -> Tensor:
-        """The frames of a sequence at the item size, ``(N, 3, H, W)`` uint8."""
+    def _decode(self, sequence: FrameSequence, lens: Undistortion | None) -> Tensor:
+        """The (undistorted) frames of a sequence at the item size, ``(N, 3, H, W)`` uint8."""
         out = torch.empty(len(sequence.frames), 3, *self.size, dtype=torch.uint8)
         for k, path in enumerate(sequence.frames):
             image = read_image(path)
@@ -378,7 +387,7 @@ class FrameFolder(Dataset):
                 raise DataFileError(
                     path, f"decodes to {tuple(image.shape[-2:])}, its header says {sequence.size}"
                 )
-            out[k] = _to_uint8(resize(image, self.size))
+            out[k] = _to_uint8(resize(image if lens is None else lens.image(image), self.size))
         return out
 
     def __len__(self) -> int:

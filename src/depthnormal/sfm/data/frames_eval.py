@@ -10,7 +10,8 @@ fewer frames than the camera).
 16-bit PNG: ``depth = value / depth_scale`` (1000 for millimetres, 5000 in the TUM
 RGB-D benchmark), greyscale. In both, 0 marks a pixel without depth (a sensor hole);
 NaN, inf and negative values are errors. Evaluation is at the frames' resolution with
-their intrinsics (see :mod:`~depthnormal.sfm.calibration`).
+their intrinsics (see :mod:`~depthnormal.sfm.calibration`); with a lens's distortion,
+on the undistorted frames and maps (:mod:`~depthnormal.sfm.lens`).
 
 **Checks.** Matches, sizes (from the file headers) and the PNG mode are checked when
 the set is built; the values of a map when its item is read. Each problem is a
@@ -35,6 +36,7 @@ from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import _pil, evaluation_item, read_ground_truth, read_image
 from depthnormal.sfm.data.frames import FrameSequence, list_sequences, natural_key
+from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
 
 #: Suffixes of ground-truth depth maps.
 DEPTH_SUFFIXES = (".npy", ".png")
@@ -131,6 +133,9 @@ class FrameFolderEvaluation(Dataset):
             resolution (as :class:`~depthnormal.sfm.data.frames.FrameFolder`).
         calibration: a calibration file instead; without either, ``calibration.txt``
             beside the frames.
+        distortion: the lens's coefficients (as ``FrameFolder``'s): frames and depth maps
+            are undistorted alike (:mod:`~depthnormal.sfm.lens`; depth at the nearest
+            pixel) and ``intrinsics`` are the undistorted view's. None: pinhole frames.
         depth_scale: units per metre of 16-bit PNG maps (needed when there are any; not
             allowed when there are none).
 
@@ -169,6 +174,7 @@ class FrameFolderEvaluation(Dataset):
         intrinsics: str | Tensor | Sequence[float] | None = None,
         *,
         calibration: str | os.PathLike[str] | None = None,
+        distortion: str | Tensor | Sequence[float] | None = None,
         depth_scale: float | None = None,
     ) -> None:
         self.root, self.depth_dir = Path(root), Path(depth_dir)
@@ -216,6 +222,13 @@ class FrameFolderEvaluation(Dataset):
         self.intrinsics = folder_intrinsics(
             self.root, [s.folder for s in sequences], [s.size for s in sequences], intrinsics, calibration
         )
+        self._lenses: list[Undistortion] | None = None
+        if distortion is not None:
+            coefficients = as_distortion(distortion)
+            self._lenses = [
+                undistortion(K, coefficients, s.size) for K, s in zip(self.intrinsics, sequences, strict=True)
+            ]
+            self.intrinsics = [lens.intrinsics for lens in self._lenses]
 
     @staticmethod
     def _check_header(path: Path, size: tuple[int, int]) -> None:
@@ -249,6 +262,9 @@ class FrameFolderEvaluation(Dataset):
             assert self.depth_scale is not None
             depth = read_depth_png(path, self.depth_scale, size)
         K = self.intrinsics[self._sequence[index]].clone()
+        if self._lenses is not None:
+            lens = self._lenses[self._sequence[index]]
+            image, depth = lens.image(image), lens.depth(depth)
         if bool((depth > 0).all()):
             # Dense ground truth: inpainting has nothing to fill and returns it unchanged.
             normals = depth_to_normal(depth[None], K, image[None])[0]
