@@ -21,7 +21,10 @@ rooms" those of N synthetic rooms walked through (``prior_scenes="rooms"``,
 :func:`~depthnormal.sfm.data.walked_rooms`), and "+ N street sequences + N walked rooms"
 both; ", matched exposure" trains with ``match_exposure`` (for ``--exposure``, videos whose
 exposure drifts), ", L1" with the paper's L1 photometric term instead of the quick recipe's
-SSIM + L1; ", mirrored + colour jitter" with monodepth2's augmentation (``flip_augment``,
+SSIM + L1; ", undistorted" reads the frames through ``--distortion`` (videos recorded through a
+lens with that distortion; ``FrameFolder(distortion=...)``, scored on the undistorted frames and
+depth maps as ``depthnormal evaluate --distortion`` scores them) where the others read them as
+pinhole frames; ", mirrored + colour jitter" with monodepth2's augmentation (``flip_augment``,
 ``color_augment=0.2``) and "+ zoom" SfMLearner's scale-crop beside it (``zoom_augment=0.15``). The script
 prints Markdown tables of Abs Rel,
 delta < 1.25, the median normal error (from the predicted depth) and the depth order
@@ -39,6 +42,7 @@ Usage::
     python -m benchmarks.frames_study --steps 4 --frames 30                 # smoke test, under a minute
     python -m benchmarks.frames_study --exposure 0.02 --variants "strides 4, 8, 16"   # drifting exposure
     python -m benchmarks.frames_study --focal-error 0.15 --variants "strides 4, 8, 16"  # a rough calibration
+    python -m benchmarks.frames_study --distortion=-0.25,0.08,0,0 --variants "$R;$R, undistorted"  # a lens
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
 ``--measure-static`` prints the frame-to-frame change that static-frame dropping
@@ -78,6 +82,7 @@ from depthnormal.sfm import (
 from depthnormal.sfm.data import with_synthetic_prior
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import initial_weights
 from depthnormal.synthetic.export import write_frames
 
@@ -153,6 +158,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         **_RECIPE,
         "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
     },
+    f"{_HAND_HELD_RECIPE}, undistorted": {**_RECIPE, "undistort": True},
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,
@@ -198,27 +204,37 @@ def street_network(args: argparse.Namespace, out: Path) -> Path:
 def run_study(args: argparse.Namespace, out: Path) -> None:
     started = time.perf_counter()
     train_seed = args.seed if args.train_seed is None else args.train_seed
-    train_video = hand_held_video(args.seed, args.frames, args.speed, args.static, exposure=args.exposure)
-    test_video = hand_held_video(args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure)
+    lens = None if args.distortion is None else tuple(parse_distortion(args.distortion).tolist())
+    train_video = hand_held_video(
+        args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens
+    )
+    test_video = hand_held_video(
+        args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure, distortion=lens
+    )
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
     rendered = time.perf_counter() - started
     trained_intrinsics = rough_intrinsics(train_video.intrinsics, args.focal_error)
-    # Read once (the ground-truth normals of every item included), shared by every variant.
-    test_data = FrameFolderEvaluation(test_dir.frames, test_dir.depth)
-    own_data = FrameFolderEvaluation(train_dir.frames, train_dir.depth)
-    test_set = [test_data[i] for i in range(len(test_data))]
-    own_set = [own_data[i] for i in range(len(own_data))]
+    # Read once (the ground-truth normals of every item included), shared by every variant;
+    # read as pinhole frames, and undistorted when a variant undistorts.
+    names = list(VARIANTS) if args.variants is None else args.variants
+    readings = [False] + ([True] if any(VARIANTS[n].get("undistort") for n in names) else [])
+    sets: dict[tuple[str, bool], list[dict[str, Any]]] = {}
+    for undistort in readings:
+        distortion = args.distortion if undistort else None
+        for evaluated, folder in (("held-out video", test_dir), ("training video", train_dir)):
+            data = FrameFolderEvaluation(folder.frames, folder.depth, distortion=distortion)
+            sets[evaluated, undistort] = [data[i] for i in range(len(data))]
     steps1 = round(args.steps * 0.75)
     base = dataclasses.replace(
         QUICK, stage1_steps=steps1, stage2_steps=args.steps - steps1, seed=train_seed, val_every=0,
         preview_every=0, checkpoint_every=0, log_every=max(1, args.steps),
     )  # fmt: skip
     tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
-    for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
+    for (evaluated, undistort), data in sets.items():
         constant = evaluate_predictor(constant_predictor(), data)
-        tables[evaluated].append(_row("constant depth", "", constant))
-    names = list(VARIANTS) if args.variants is None else args.variants
+        name = "constant depth" + (", undistorted frames" if undistort else "")
+        tables[evaluated].append(_row(name, "", constant))
     pretrained = street_network(args, out) if any(VARIANTS[n].get("pretrained") for n in names) else None
     timings = []
     for name in names:
@@ -232,9 +248,13 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         head = options.pop("disparity_head", base.disparity_head)
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         augment = options.pop("augment", {})
+        undistort = options.pop("undistort", False)
+        distortion = args.distortion if undistort else None
         t0 = time.perf_counter()
         try:
-            snippets = FrameFolder(train_dir.frames, size=size, intrinsics=trained_intrinsics, **options)
+            snippets = FrameFolder(
+                train_dir.frames, size=size, intrinsics=trained_intrinsics, distortion=distortion, **options
+            )
         except ValueError as err:  # too few frames kept for the strides: say so in the tables
             for rows in tables.values():
                 rows.append([name, f"n/a: {err}", "", "", "", ""])
@@ -266,8 +286,8 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             disp_net.load_state_dict(initial_weights(config, torch.device("cpu")).disp_net)  # type: ignore[union-attr]
             label = "none"
         disp_net.eval()
-        for evaluated, data in (("held-out video", test_set), ("training video", own_set)):
-            metrics = evaluate_dataset(disp_net, data, input_size=size)
+        for evaluated in tables:
+            metrics = evaluate_dataset(disp_net, sets[evaluated, undistort], input_size=size)
             tables[evaluated].append(_row(name, label, metrics))
     flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
     print(f"{machine()}")
@@ -275,7 +295,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
         f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
-        f"focal lengths off by {args.focal_error:+.0%} in training; "
+        f"focal lengths off by {args.focal_error:+.0%} in training; lens distortion {args.distortion}; "
         f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
         f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
@@ -312,6 +332,13 @@ def main(argv: list[str] | None = None) -> None:
         default=0.0,
         help="train with fx, fy off by this fraction (0.1: 10 %% too long); evaluation uses the true ones",
     )
+    parser.add_argument(
+        "--distortion",
+        default=None,
+        metavar="K1,K2,P1,P2",
+        help="record both videos through a lens with this distortion (OpenCV's order; e.g. "
+        "-0.25,0.08,0,0, benchmarks.distorted.LENS); the ', undistorted' variants undistort them",
+    )
     parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the videos and, by default, of training")
     parser.add_argument(
@@ -344,6 +371,11 @@ def main(argv: list[str] | None = None) -> None:
     unknown = [name for name in args.variants or [] if name not in VARIANTS]
     if unknown:
         parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
+    if args.variants is None:  # all, those that undistort only with a lens
+        lens = args.distortion is not None
+        args.variants = [n for n in VARIANTS if lens or not VARIANTS[n].get("undistort")]
+    if args.distortion is None and any(VARIANTS[n].get("undistort") for n in args.variants):
+        parser.error("the ', undistorted' variants need --distortion (a lens to undistort)")
     if args.static is None:
         args.static = args.frames // 3
     if args.test_frames is None:

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from PIL import Image
 
+from benchmarks.distorted import lens_rendering, render_through_lens
 from benchmarks.harness import machine, markdown_table
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD, frame_changes
 from depthnormal.synthetic import SyntheticSequence, Trajectory, Wave, make_scene, render_frame
@@ -79,23 +80,32 @@ def hand_held_video(
     size: tuple[int, int] = VIDEO_SIZE,
     noise: float = NOISE,
     exposure: float = 0.0,
+    distortion: tuple[float, ...] | None = None,
 ) -> SyntheticSequence:
     """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames.
 
     ``exposure`` is the step of :func:`exposure_gains`: each frame's rendering is multiplied
     by its gain before the noise is added and the result clamped to ``[0, 1]``, as a sensor
     exposes; the depth is the rendering's. 0 (the default) leaves the frames as rendered.
+    ``distortion`` (OpenCV's ``k1, k2, p1, p2[, k3]``) records every frame, its depth and
+    normals through a lens with that distortion and the intrinsics of :func:`phone_intrinsics`
+    (:mod:`benchmarks.distorted`).
     """
     scene = make_scene("room", seed)
     scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
     moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
     poses = torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
     K = phone_intrinsics(*size).float()
+    lens = None if distortion is None else lens_rendering(K, distortion, size)
     rendered = {}
     for k in range(frames):
         key = max(0, k - static)
         if key not in rendered:
-            rendered[key] = render_frame(scene, poses[k], K, *size)
+            rendered[key] = (
+                render_frame(scene, poses[k], K, *size)
+                if lens is None
+                else render_through_lens(scene, poses[k], lens)
+            )
     views = [rendered[max(0, k - static)] for k in range(frames)]
     generator = torch.Generator().manual_seed(seed)
     images = torch.stack([v.image for v in views])
