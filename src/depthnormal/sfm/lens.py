@@ -148,8 +148,9 @@ def undistorted_intrinsics(K: Tensor, distortion: Tensor, size: tuple[int, int])
 
     :math:`K'` is :math:`K` with both focal lengths times the smallest ``s`` (to a relative
     ``1e-7``) for which every border pixel of the undistorted frame samples inside the
-    recorded ``size`` frame; with a radial map that grows with the radius the inside
-    follows. Exactly :math:`K` when every coefficient is zero.
+    recorded ``size`` frame, each side and the two lines through the principal point in
+    their order; with a radial map that grows with the radius the inside follows. Exactly
+    :math:`K` when every coefficient is zero.
 
     Args:
         K: ``(3, 3)`` intrinsics of the recorded frames (zero skew), at ``size``.
@@ -160,9 +161,9 @@ def undistorted_intrinsics(K: Tensor, distortion: Tensor, size: tuple[int, int])
         ``(3, 3)`` float64.
 
     Raises:
-        ValueError: if the coefficients are malformed, or no focal scale in ``[1/8, 8]``
-            keeps the undistorted frame inside the recorded one (coefficients that fold the
-            frame over itself, or a sign mistake).
+        ValueError: if the coefficients are malformed, fold the view over itself before
+            it fills the frame, or no focal scale in ``[1/8, 8]`` keeps the undistorted frame
+            inside the recorded one (a sign or order mistake).
 
     Example:
         >>> K = torch.tensor([[100.0, 0, 63.5], [0, 100.0, 47.5], [0, 0, 1]])
@@ -178,11 +179,23 @@ def undistorted_intrinsics(K: Tensor, distortion: Tensor, size: tuple[int, int])
         return K.clone()
     h, w = size
     rows, cols = torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64)
-    u = torch.cat([cols, cols, torch.zeros(h), torch.full((h,), w - 1.0)])
-    v = torch.cat([torch.zeros(w), torch.full((w,), h - 1.0), rows, rows])
+    # The four sides and the two lines through the principal point: each must be inside the
+    # recorded frame and keep its order (a lens model that folds the frame reverses it).
+    across = [float(v) for v in (0, h - 1, round(float(K[1, 2])))]
+    down = [float(u) for u in (0, w - 1, round(float(K[0, 2])))]
+    u = torch.cat([cols.repeat(len(across)), *(torch.full((h,), c) for c in down)])
+    v = torch.cat([*(torch.full((w,), r) for r in across), rows.repeat(len(down))])
+    count = len(across) * w
+
+    def check(scale: float) -> tuple[bool, bool]:
+        points = _samples(K, distortion, _scaled(K, scale), u, v)
+        along_rows = points[:count, 0].view(len(across), w).diff(dim=1)
+        along_columns = points[count:, 1].view(len(down), h).diff(dim=1)
+        ordered = bool((along_rows > 0).all()) and bool((along_columns > 0).all())
+        return _inside(points, size), ordered
 
     def fits(scale: float) -> bool:
-        return _inside(_samples(K, distortion, _scaled(K, scale), u, v), size)
+        return all(check(scale))
 
     low, high = 1.0 / _RANGE, _RANGE
     if not fits(high):
@@ -199,6 +212,12 @@ def undistorted_intrinsics(K: Tensor, distortion: Tensor, size: tuple[int, int])
     while high - low > 1e-7 * high:  # fits(high), not fits(low)
         middle = 0.5 * (low + high)
         low, high = (low, middle) if fits(middle) else (middle, high)
+    if not check(low)[1]:
+        raise ValueError(
+            f"distortion {distortion.tolist()}: the model folds the view over itself before it reaches "
+            f"the border of the {h}x{w} frames (its radial map stops growing): check the coefficients "
+            "(OpenCV's order k1,k2,p1,p2[,k3], for normalized coordinates)"
+        )
     return _scaled(K, high)
 
 
@@ -212,11 +231,14 @@ class Undistortion:
     Attributes:
         intrinsics: ``(3, 3)`` float32 :math:`K'` of the undistorted frames.
         grid: ``(1, H, W, 2)`` float32 sampling positions in the recorded frame, as
-            :func:`torch.nn.functional.grid_sample` takes them (``align_corners=True``).
+            :func:`torch.nn.functional.grid_sample` takes them (``align_corners=True``);
+            None for a lens without distortion, whose frames are returned unchanged.
+        size: ``(H, W)`` of the frames.
     """
 
     intrinsics: Tensor
-    grid: Tensor
+    grid: Tensor | None
+    size: tuple[int, int]
 
     def image(self, frames: Tensor) -> Tensor:
         """Undistorted ``(N, C, H, W)`` or ``(C, H, W)`` float frames (bilinear)."""
@@ -227,9 +249,12 @@ class Undistortion:
         return self._sample(depth, "nearest")
 
     def _sample(self, x: Tensor, mode: str) -> Tensor:
-        if x.shape[-2:] != self.grid.shape[1:3]:
-            size = tuple(self.grid.shape[1:3])
-            raise ValueError(f"frames of {tuple(x.shape[-2:])} given to the undistortion of {size} frames")
+        if tuple(x.shape[-2:]) != tuple(self.size):
+            raise ValueError(
+                f"frames of {tuple(x.shape[-2:])} given to the undistortion of {tuple(self.size)} frames"
+            )
+        if self.grid is None:
+            return x.clone()
         batch = x if x.ndim == 4 else x[None]
         grid = self.grid.to(batch.device).expand(batch.shape[0], -1, -1, -1)
         out = F.grid_sample(batch.float(), grid, mode=mode, padding_mode="border", align_corners=True)
@@ -259,10 +284,12 @@ def undistortion(K: Tensor, distortion: Tensor, size: tuple[int, int]) -> Undist
     distortion = _check_coefficients(distortion)
     new_K = undistorted_intrinsics(K, distortion, size)
     h, w = size
+    if not bool((distortion != 0).any()):
+        return Undistortion(intrinsics=new_K.float(), grid=None, size=(h, w))
     v, u = torch.meshgrid(
         torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
     )
     points = _samples(K.detach().to("cpu", torch.float64), distortion, new_K, u.reshape(-1), v.reshape(-1))
     scale = torch.tensor([2.0 / max(w - 1, 1), 2.0 / max(h - 1, 1)], dtype=torch.float64)
     grid = (points * scale - 1.0).reshape(1, h, w, 2)
-    return Undistortion(intrinsics=new_K.float(), grid=grid.float())
+    return Undistortion(intrinsics=new_K.float(), grid=grid.float(), size=(h, w))
