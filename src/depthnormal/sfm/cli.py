@@ -34,6 +34,7 @@ errors.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -132,6 +133,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Options whose value is a list of numbers that may start with a minus sign.
+_NUMBER_LISTS = ("--distortion",)
+
+
+def _attach_number_lists(argv: list[str]) -> list[str]:
+    """``["--distortion", "-0.25,0.08,0,0"]`` as ``["--distortion=-0.25,0.08,0,0"]``.
+
+    argparse takes a value starting with ``-`` for a negative number only when it is one
+    number, and otherwise for an option; a barrel lens's coefficients start with one.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        following = argv[i + 1] if i + 1 < len(argv) else ""
+        if token in _NUMBER_LISTS and re.match(r"-[\d.]", following):
+            out.append(f"{token}={following}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status.
 
@@ -156,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     keep_freed_memory()  # a step reuses the pages of the step before it (glibc; values unchanged)
     parser = build_parser()
-    args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    args = parser.parse_args(_attach_number_lists(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.run(args)
     except (ValueError, FileNotFoundError, MissingDependencyError) as err:
