@@ -43,6 +43,7 @@ Usage::
     python -m benchmarks.frames_study --exposure 0.02 --variants "strides 4, 8, 16"   # drifting exposure
     python -m benchmarks.frames_study --focal-error 0.15 --variants "strides 4, 8, 16"  # a rough calibration
     python -m benchmarks.frames_study --distortion=-0.25,0.08,0,0 --variants "$R;$R, undistorted"  # a lens
+    python -m benchmarks.frames_study --field-of-view 68.17 --variants "$R"  # its undistorted view
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
 
 ``--measure-static`` prints the frame-to-frame change that static-frame dropping
@@ -63,6 +64,7 @@ from typing import Any
 import torch
 
 from benchmarks.hand_held import (
+    FIELD_OF_VIEW,
     HIGH_SIZE,
     TRAIN_SIZE,
     VIDEO_SIZE,
@@ -206,11 +208,13 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     train_seed = args.seed if args.train_seed is None else args.train_seed
     lens = None if args.distortion is None else tuple(parse_distortion(args.distortion).tolist())
     train_video = hand_held_video(
-        args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens
-    )
+        args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens,
+        field_of_view=args.field_of_view,
+    )  # fmt: skip
     test_video = hand_held_video(
-        args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure, distortion=lens
-    )
+        args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure, distortion=lens,
+        field_of_view=args.field_of_view,
+    )  # fmt: skip
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
     rendered = time.perf_counter() - started
@@ -296,6 +300,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
         f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
         f"focal lengths off by {args.focal_error:+.0%} in training; lens distortion {args.distortion}; "
+        f"{args.field_of_view:g} degree field of view; "
         f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
         f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
@@ -338,6 +343,13 @@ def main(argv: list[str] | None = None) -> None:
         metavar="K1,K2,P1,P2",
         help="record both videos through a lens with this distortion (OpenCV's order; e.g. "
         "-0.25,0.08,0,0, benchmarks.distorted.LENS); the ', undistorted' variants undistort them",
+    )
+    parser.add_argument(
+        "--field-of-view",
+        type=float,
+        default=FIELD_OF_VIEW,
+        metavar="DEGREES",
+        help="horizontal field of view of the videos' camera (default: %(default)s, a phone's main camera)",
     )
     parser.add_argument("--static", type=int, default=None, help="frames at rest first (default: a third)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the videos and, by default, of training")

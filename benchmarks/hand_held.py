@@ -37,9 +37,13 @@ EXPOSURE_STEP = 0.02
 _EXPOSURE_SEED = 7_000_001
 
 
-def phone_intrinsics(height: int, width: int) -> torch.Tensor:
-    """A 65 degree horizontal field of view, square pixels, the principal point at the centre."""
-    f = (width / 2) / math.tan(math.radians(65.0) / 2)
+#: The horizontal field of view of the videos, degrees.
+FIELD_OF_VIEW = 65.0
+
+
+def phone_intrinsics(height: int, width: int, field_of_view: float = FIELD_OF_VIEW) -> torch.Tensor:
+    """A horizontal field of view (degrees), square pixels, the principal point at the centre."""
+    f = (width / 2) / math.tan(math.radians(field_of_view) / 2)
     return torch.tensor(
         [[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]], dtype=torch.float64
     )
@@ -81,6 +85,7 @@ def hand_held_video(
     noise: float = NOISE,
     exposure: float = 0.0,
     distortion: tuple[float, ...] | None = None,
+    field_of_view: float = FIELD_OF_VIEW,
 ) -> SyntheticSequence:
     """A room seen by a slow hand-held camera: ``static`` frames at rest, then moving; noisy frames.
 
@@ -89,13 +94,14 @@ def hand_held_video(
     exposes; the depth is the rendering's. 0 (the default) leaves the frames as rendered.
     ``distortion`` (OpenCV's ``k1, k2, p1, p2[, k3]``) records every frame, its depth and
     normals through a lens with that distortion and the intrinsics of :func:`phone_intrinsics`
-    (:mod:`benchmarks.distorted`).
+    (:mod:`benchmarks.distorted`). ``field_of_view``: the horizontal field of view of
+    :func:`phone_intrinsics`, in degrees.
     """
     scene = make_scene("room", seed)
     scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
     moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
     poses = torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
-    K = phone_intrinsics(*size).float()
+    K = phone_intrinsics(*size, field_of_view).float()
     lens = None if distortion is None else lens_rendering(K, distortion, size)
     rendered = {}
     for k in range(frames):
