@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 import pytest
 import torch
+from reference import inverse_brown_conrady
 
 from benchmarks import frames_study
 from benchmarks.hand_held import (
@@ -112,3 +114,37 @@ def test_a_rough_calibration_scales_the_focal_lengths_only() -> None:
     expected = K.clone()
     expected[:2, :2] *= 1.15
     torch.testing.assert_close(rough, expected.float(), rtol=1e-7, atol=0)
+
+
+def test_the_undistorted_variants_need_a_lens(capsys) -> None:
+    undistorted = [name for name, options in frames_study.VARIANTS.items() if options.get("undistort")]
+    assert undistorted == [f"{frames_study._HAND_HELD_RECIPE}, undistorted"]
+    with pytest.raises(SystemExit) as stop:
+        frames_study.main(["--variants", undistorted[0], "--steps", "1"])
+    assert stop.value.code == 2
+    assert "need --distortion" in capsys.readouterr().err
+
+
+def test_a_lens_video_images_each_ray_where_opencvs_model_puts_it() -> None:
+    # Points back-projected through the inverse of the written-out model lie on the room's
+    # large planar faces; through the pinhole K they bend off them.
+    size = (96, 128)
+    lens = (-0.25, 0.08, 0.0, 0.0)
+    video = hand_held_video(3, frames=1, speed=0.25, static=0, size=size, noise=0.0, distortion=lens)
+    K = video.intrinsics.double().numpy()
+    v, u = np.meshgrid(np.arange(float(size[0])), np.arange(float(size[1])), indexing="ij")
+    xd, yd = (u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1]
+    depth, labels = video.depth[0, 0].double().numpy(), video.labels[0, 0].numpy()
+    planar = video.planar[0, 0].numpy()
+    faces = [labels == label for label in np.unique(labels[planar]) if (labels == label).sum() >= 800]
+    assert len(faces) >= 3
+
+    def plane_residuals(x, y):
+        points = np.stack([x * depth, y * depth, depth], axis=-1)
+        centred = [points[face] - points[face].mean(0) for face in faces]
+        return np.array([np.linalg.svd(c, compute_uv=False)[-1] / np.sqrt(len(c)) for c in centred])
+
+    through_model = plane_residuals(*inverse_brown_conrady(xd, yd, lens))
+    through_pinhole = plane_residuals(xd, yd)
+    assert (through_model < 0.006).all()  # metres: the nearest-pixel sampling of the rendering
+    assert (through_model < through_pinhole / 3).all(), (through_model, through_pinhole)

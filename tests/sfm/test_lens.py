@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from reference import brown_conrady, inverse_brown_conrady
 
 from depthnormal.geometry import inverse_warp, scale_intrinsics
 from depthnormal.sfm.data._io import read_image, resize
@@ -23,35 +24,6 @@ K = torch.tensor([[52.0, 0.0, 31.5], [0.0, 50.0, 24.0], [0.0, 0.0, 1.0]])  # abo
 BARREL = torch.tensor([-0.25, 0.08, 0.0, 0.0], dtype=torch.float64)
 SKEWED = torch.tensor([-0.2, 0.05, 0.004, -0.003, 0.01], dtype=torch.float64)
 PINCUSHION = torch.tensor([0.15, 0.0, 0.0, 0.0], dtype=torch.float64)
-
-
-def brown_conrady(x, y, k):
-    """OpenCV's distortion of normalized points, written out (numpy, float64)."""
-    k = list(k) + [0.0] * (8 - len(k))
-    k1, k2, p1, p2, k3, k4, k5, k6 = k
-    r2 = x * x + y * y
-    radial = (1 + k1 * r2 + k2 * r2**2 + k3 * r2**3) / (1 + k4 * r2 + k5 * r2**2 + k6 * r2**3)
-    return (
-        x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-        y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
-    )
-
-
-def inverse_brown_conrady(xd, yd, k):
-    """The normalized point that distorts to ``(xd, yd)``: Newton's method with a numerical Jacobian."""
-    x, y = xd.copy(), yd.copy()
-    h = 1e-7
-    for _ in range(30):
-        fx, fy = brown_conrady(x, y, k)
-        rx, ry = fx - xd, fy - yd
-        ax, ay = brown_conrady(x + h, y, k)
-        bx, by = brown_conrady(x, y + h, k)
-        j11, j21, j12, j22 = (ax - fx) / h, (ay - fy) / h, (bx - fx) / h, (by - fy) / h
-        det = j11 * j22 - j12 * j21
-        x, y = x - (j22 * rx - j12 * ry) / det, y - (j11 * ry - j21 * rx) / det
-    fx, fy = brown_conrady(x, y, k)
-    assert max(np.abs(fx - xd).max(), np.abs(fy - yd).max()) < 1e-12
-    return x, y
 
 
 def pixel_grid(h=H, w=W):
