@@ -136,22 +136,21 @@ def predict_frames(
     """
     root, out = Path(root), Path(out)
     sequences = list_sequences(root)
-    Ks: list[Tensor | None] = [None] * len(sequences)
+    sizes = [s.size for s in sequences]
+    cameras: list[Tensor | None] = [None] * len(sequences)
     lenses: list[Undistortion | None] = [None] * len(sequences)
     if normals or distortion is not None:
-        Ks = list(
-            folder_intrinsics(
-                root, [s.folder for s in sequences], [s.size for s in sequences], intrinsics, calibration
-            )
-        )
-    if distortion is not None:
-        coefficients = as_distortion(distortion)
-        lenses = [undistortion(K, coefficients, s.size) for K, s in zip(Ks, sequences, strict=True)]  # type: ignore[arg-type]
-        Ks = [lens.intrinsics for lens in lenses]  # type: ignore[union-attr]
+        stored = folder_intrinsics(root, [s.folder for s in sequences], sizes, intrinsics, calibration)
+        if distortion is None:
+            cameras = list(stored)
+        else:
+            coefficients = as_distortion(distortion)
+            corrected = [undistortion(K, coefficients, size) for K, size in zip(stored, sizes, strict=True)]
+            lenses, cameras = list(corrected), [lens.intrinsics for lens in corrected]
     nested = len(sequences) > 1 or sequences[0].folder != root
     folders = []
     count = 0
-    for sequence, K, lens in zip(sequences, Ks, lenses, strict=True):
+    for sequence, K, lens in zip(sequences, cameras, lenses, strict=True):
         folder = out / sequence.name if nested else out
         for name in ("depth", "depth_color") + (("normals",) if normals else ()):
             (folder / name).mkdir(parents=True, exist_ok=True)
