@@ -59,6 +59,38 @@ def _four_problem(values: Sequence[float]) -> str | None:
     return None
 
 
+def parse_numbers(text: str, names: Sequence[str], what: str, counts: Sequence[int]) -> list[float]:
+    """The numbers of a comma-separated option string, each checked under its name.
+
+    Args:
+        text: the option's value.
+        names: the name of each position (as many as the largest count).
+        what: the sentence that says what the option must be, to start the errors with.
+        counts: the numbers of values allowed.
+
+    Raises:
+        ValueError: on another count (``"{what}, got 2 values in '...'"``), an empty field
+            (``"{what}: cx is missing in '...'"``) or a field that is not a number.
+
+    Example:
+        >>> parse_numbers("1, 2.5", ("a", "b"), "x must be a,b", (2,))
+        [1.0, 2.5]
+    """
+    fields = [f.strip() for f in text.split(",")]
+    if len(fields) not in counts:
+        count = len([f for f in fields if f])
+        raise ValueError(f"{what}, got {count} value{'s' if count != 1 else ''} in {text!r}")
+    values = []
+    for name, field in zip(names, fields, strict=False):
+        if not field:
+            raise ValueError(f"{what}: {name} is missing in {text!r}")
+        try:
+            values.append(float(field))
+        except ValueError:
+            raise ValueError(f"{what}: {name} is not a number, got {field!r}") from None
+    return values
+
+
 def parse_intrinsics(text: str) -> Tensor:
     """The ``(3, 3)`` intrinsics of an ``"fx,fy,cx,cy"`` option string.
 
@@ -83,19 +115,7 @@ def parse_intrinsics(text: str) -> Tensor:
     """
     if not isinstance(text, str):
         raise TypeError(f"intrinsics must be a string 'fx,fy,cx,cy', got {type(text).__name__}")
-    what = "intrinsics must be fx,fy,cx,cy (4 comma-separated numbers)"
-    fields = [f.strip() for f in text.split(",")]
-    if len(fields) != 4:
-        count = len([f for f in fields if f])
-        raise ValueError(f"{what}, got {count} value{'s' if count != 1 else ''} in {text!r}")
-    values = []
-    for name, field in zip(_NAMES, fields, strict=True):
-        if not field:
-            raise ValueError(f"{what}: {name} is missing in {text!r}")
-        try:
-            values.append(float(field))
-        except ValueError:
-            raise ValueError(f"{what}: {name} is not a number, got {field!r}") from None
+    values = parse_numbers(text, _NAMES, "intrinsics must be fx,fy,cx,cy (4 comma-separated numbers)", (4,))
     problem = _four_problem(values)
     if problem is not None:
         raise ValueError(f"intrinsics {text!r}: {problem}")

@@ -43,6 +43,8 @@ import torch.nn.functional as F
 from kornia.geometry.calibration import distort_points
 from torch import Tensor
 
+from depthnormal.sfm.calibration import parse_numbers
+
 #: The coefficient counts accepted: ``k1, k2, p1, p2``, ``+ k3``, ``+ k3, k4, k5, k6``.
 COUNTS = (4, 5, 8)
 _NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
@@ -68,32 +70,20 @@ def parse_distortion(text: str) -> Tensor:
     Example:
         >>> parse_distortion("-0.25, 0.08, 0, 0").tolist()
         [-0.25, 0.08, 0.0, 0.0]
-        >>> try:
-        ...     parse_distortion("-0.25,,0,0")
-        ... except ValueError as err:
-        ...     print(str(err).split(": ")[-1])
-        k2 is missing in '-0.25,,0,0'
+        >>> parse_distortion("-0.25,,0,0")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        ValueError: distortion must be k1,k2,p1,p2...: k2 is missing in '-0.25,,0,0'
     """
     if not isinstance(text, str):
         raise TypeError(f"distortion must be a string 'k1,k2,p1,p2[,k3]', got {type(text).__name__}")
     what = (
         "distortion must be k1,k2,p1,p2[,k3[,k4,k5,k6]] (4, 5 or 8 comma-separated numbers, OpenCV's order)"
     )
-    fields = [f.strip() for f in text.split(",")]
-    if len(fields) not in COUNTS:
-        count = len([f for f in fields if f])
-        raise ValueError(f"{what}, got {count} value{'s' if count != 1 else ''} in {text!r}")
-    values = []
-    for name, field in zip(_NAMES, fields, strict=False):
-        if not field:
-            raise ValueError(f"{what}: {name} is missing in {text!r}")
-        try:
-            value = float(field)
-        except ValueError:
-            raise ValueError(f"{what}: {name} is not a number, got {field!r}") from None
+    values = parse_numbers(text, _NAMES, what, COUNTS)
+    for name, value in zip(_NAMES, values, strict=False):
         if not math.isfinite(value):
             raise ValueError(f"distortion {text!r}: {name} must be finite, got {value}")
-        values.append(value)
     return torch.tensor(values, dtype=torch.float64)
 
 
