@@ -333,3 +333,20 @@ def test_bench_augment_times_each_transform_against_the_copy_and_the_step(capsys
         assert float(per_copy.rstrip("x")) == pytest.approx(q, abs=5e-4 * (1 + q) / copy + 0.006), name
         r = ms[name] / step
         assert float(per_step) == pytest.approx(r, abs=5e-4 * (1 + r) / step + 6e-5), name
+
+
+def test_bench_lens_reports_reading_through_the_lens_against_reading_as_it_is(tmp_path) -> None:
+    from benchmarks import bench_lens
+
+    rows = bench_lens.measure(tmp_path / "frames", (48, 64), frames=3, rounds=1)
+    assert [row[1] for row in rows] == ["read", "read --distortion", "build the undistortion"]
+    assert {row[0] for row in rows} == {"48x64"}
+    assert rows[0][3] == "1.00"
+    read = float(rows[0][2].split()[0])
+    for _, name, time, ratio in rows:
+        ms, unit = float(time.split()[0]), time.split(maxsplit=1)[1]
+        assert unit == ("ms once" if name.startswith("build") else "ms a frame"), name
+        assert ms > 0, name
+        # times printed to 1e-2 ms and the ratio to 1e-2, from unrounded medians
+        assert float(ratio) == pytest.approx(ms / read, abs=0.006 + 0.005 * (1 + ms / read) / read), name
+    assert len(list((tmp_path / "frames").glob("*.jpg"))) == 3
