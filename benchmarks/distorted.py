@@ -73,11 +73,10 @@ def render_through_lens(scene: Scene, world_to_camera: torch.Tensor, lens: LensR
         out = F.grid_sample(x[None].double(), lens.grid.double(), mode=mode, align_corners=True)
         return out[0].to(x.dtype)
 
-    normals = sample(frame.normals, "nearest")
     return RenderedFrame(
         image=sample(frame.image, "bilinear"),
         depth=sample(frame.depth, "nearest"),
-        normals=normals,
+        normals=sample(frame.normals, "nearest"),
         labels=sample(frame.labels, "nearest"),
         planar=sample(frame.planar, "nearest"),
         albedo=sample(frame.albedo, "bilinear"),

@@ -325,6 +325,27 @@ def check_sequence_length(sequence_length: int) -> None:
         raise ValueError(f"sequence_length must be odd and >= 3, got {sequence_length!r}")
 
 
+def check_strides(strides: int | Sequence[int]) -> tuple[int, ...]:
+    """The frame strides of snippets as a tuple: one or several distinct positive integers.
+
+    Example:
+        >>> check_strides(2), check_strides([4, 8, 16])
+        ((2,), (4, 8, 16))
+        >>> check_strides([4, 4])
+        Traceback (most recent call last):
+        ...
+        ValueError: strides must be distinct, got (4, 4)
+    """
+    values = (strides,) if isinstance(strides, int) else tuple(strides)
+    if not values:
+        raise ValueError("strides must not be empty")
+    for s in values:
+        check_positive_int(s, "strides")
+    if len(set(values)) != len(values):
+        raise ValueError(f"strides must be distinct, got {values}")
+    return values
+
+
 def check_number(
     value: object, name: str, *, low: float, high: float = math.inf, strict: bool = False
 ) -> float:

@@ -70,13 +70,19 @@ def _plain(text: str) -> str:
     return text.replace("%", "%%")
 
 
+_NAMED_METAVARS = {
+    "intrinsics": "INTRINSICS",
+    "calibration": "FILE",
+    "distortion": "COEFFICIENTS",
+    "init_from": "CHECKPOINT",
+}
+
+
 def _metavar(name: str, kind: type) -> str:
     if name.endswith("_dir"):
         return "DIR"
-    named = {"intrinsics": "INTRINSICS", "calibration": "FILE", "init_from": "CHECKPOINT"}
-    named["distortion"] = "COEFFICIENTS"
-    if name in named:
-        return named[name]
+    if name in _NAMED_METAVARS:
+        return _NAMED_METAVARS[name]
     return {int: "N", float: "X"}.get(kind, "TEXT")
 
 

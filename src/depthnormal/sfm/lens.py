@@ -272,6 +272,7 @@ def undistortion(K: Tensor, distortion: Tensor, size: tuple[int, int]) -> Undist
         (torch.Size([3, 96, 128]), True)
     """
     distortion = _check_coefficients(distortion)
+    K = K.detach().to("cpu", torch.float64)
     new_K = undistorted_intrinsics(K, distortion, size)
     h, w = size
     if not bool((distortion != 0).any()):
@@ -279,7 +280,39 @@ def undistortion(K: Tensor, distortion: Tensor, size: tuple[int, int]) -> Undist
     v, u = torch.meshgrid(
         torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
     )
-    points = _samples(K.detach().to("cpu", torch.float64), distortion, new_K, u.reshape(-1), v.reshape(-1))
+    points = _samples(K, distortion, new_K, u.reshape(-1), v.reshape(-1))
     scale = torch.tensor([2.0 / max(w - 1, 1), 2.0 / max(h - 1, 1)], dtype=torch.float64)
     grid = (points * scale - 1.0).reshape(1, h, w, 2)
     return Undistortion(intrinsics=new_K.float(), grid=grid.float(), size=(h, w))
+
+
+def undistortions(
+    cameras: Sequence[Tensor],
+    sizes: Sequence[tuple[int, int]],
+    distortion: str | Tensor | Sequence[float] | None,
+) -> list[Undistortion | None]:
+    """One :class:`Undistortion` per camera and frame size (the sequences of a folder).
+
+    Args:
+        cameras: ``(3, 3)`` intrinsics of each sequence's recorded frames.
+        sizes: ``(H, W)`` of each sequence's frames.
+        distortion: the lens's coefficients (:func:`as_distortion`), shared by every
+            sequence; None: pinhole frames.
+
+    Returns:
+        The undistortions, or a None per sequence without ``distortion``.
+
+    Raises:
+        ValueError: as :func:`as_distortion` and :func:`undistorted_intrinsics`.
+
+    Example:
+        >>> K = torch.tensor([[100.0, 0, 63.5], [0, 100.0, 47.5], [0, 0, 1]])
+        >>> [lens is None for lens in undistortions([K, K], [(96, 128)] * 2, None)]
+        [True, True]
+        >>> len(undistortions([K], [(96, 128)], "-0.25,0.08,0,0"))
+        1
+    """
+    if distortion is None:
+        return [None] * len(cameras)
+    coefficients = as_distortion(distortion)
+    return [undistortion(K, coefficients, size) for K, size in zip(cameras, sizes, strict=True)]

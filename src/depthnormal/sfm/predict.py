@@ -41,7 +41,7 @@ from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.sfm.calibration import CALIBRATION_FILE, folder_intrinsics
 from depthnormal.sfm.data._io import read_image
 from depthnormal.sfm.data.frames import list_sequences
-from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
+from depthnormal.sfm.lens import Undistortion, undistortions
 from depthnormal.sfm.models import disparity_to_depth
 from depthnormal.viz import depth_to_rgb, normals_to_rgb, save_png
 
@@ -141,12 +141,8 @@ def predict_frames(
     lenses: list[Undistortion | None] = [None] * len(sequences)
     if normals or distortion is not None:
         stored = folder_intrinsics(root, [s.folder for s in sequences], sizes, intrinsics, calibration)
-        if distortion is None:
-            cameras = list(stored)
-        else:
-            coefficients = as_distortion(distortion)
-            corrected = [undistortion(K, coefficients, size) for K, size in zip(stored, sizes, strict=True)]
-            lenses, cameras = list(corrected), [lens.intrinsics for lens in corrected]
+        lenses = undistortions(stored, sizes, distortion)
+        cameras = [K if lens is None else lens.intrinsics for K, lens in zip(stored, lenses, strict=True)]
     nested = len(sequences) > 1 or sequences[0].folder != root
     folders = []
     count = 0

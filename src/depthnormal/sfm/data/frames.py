@@ -60,13 +60,13 @@ import torch.nn.functional as F
 from torch import Tensor
 from torch.utils.data import Dataset
 
-from depthnormal._checks import check_number, check_positive_int, check_sequence_length
+from depthnormal._checks import check_number, check_positive_int, check_sequence_length, check_strides
 from depthnormal.formats import DataFileError
 from depthnormal.geometry.camera import scale_intrinsics
 from depthnormal.losses.exposure import DEFAULT_MAX_GAIN, _exposure_gain
 from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import image_size, read_image, resize
-from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
+from depthnormal.sfm.lens import Undistortion, undistortions
 
 #: File suffixes read as frames (case-insensitive).
 FRAME_SUFFIXES = (".png", ".jpg", ".jpeg")
@@ -250,17 +250,6 @@ def keyframes(frames: Tensor, threshold: float) -> list[int]:
     return kept
 
 
-def _check_strides(strides: int | Sequence[int]) -> tuple[int, ...]:
-    values = (strides,) if isinstance(strides, int) else tuple(strides)
-    if not values:
-        raise ValueError("strides must not be empty")
-    for s in values:
-        check_positive_int(s, "strides")
-    if len(set(values)) != len(values):
-        raise ValueError(f"strides must be distinct, got {values}")
-    return values
-
-
 def _to_uint8(image: Tensor) -> Tensor:
     return (image.clamp(0, 1) * 255.0).round().to(torch.uint8)
 
@@ -327,7 +316,7 @@ class FrameFolder(Dataset):
         static_threshold: float | None = None,
     ) -> None:
         check_sequence_length(sequence_length)
-        self.strides = _check_strides(strides)
+        self.strides = check_strides(strides)
         if static_threshold is not None:
             check_number(static_threshold, "static_threshold", low=0.0)
         if size is not None:
@@ -350,9 +339,8 @@ class FrameFolder(Dataset):
         self.kept: list[list[int]] = []
         self.intrinsics: list[Tensor] = []
         self._frames: list[Tensor] = []
-        coefficients = None if distortion is None else as_distortion(distortion)
-        for sequence, K in zip(self.sequences, stored, strict=True):
-            lens = None if coefficients is None else undistortion(K, coefficients, sequence.size)
+        lenses = undistortions(stored, sizes, distortion)
+        for sequence, K, lens in zip(self.sequences, stored, lenses, strict=True):
             K = K if lens is None else lens.intrinsics
             frames = self._decode(sequence, lens)
             kept = (

@@ -36,7 +36,7 @@ from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.sfm.calibration import folder_intrinsics
 from depthnormal.sfm.data._io import _pil, evaluation_item, read_ground_truth, read_image
 from depthnormal.sfm.data.frames import FrameSequence, list_sequences, natural_key
-from depthnormal.sfm.lens import Undistortion, as_distortion, undistortion
+from depthnormal.sfm.lens import undistortions
 
 #: Suffixes of ground-truth depth maps.
 DEPTH_SUFFIXES = (".npy", ".png")
@@ -222,13 +222,11 @@ class FrameFolderEvaluation(Dataset):
         self.intrinsics = folder_intrinsics(
             self.root, [s.folder for s in sequences], [s.size for s in sequences], intrinsics, calibration
         )
-        self._lenses: list[Undistortion] | None = None
-        if distortion is not None:
-            coefficients = as_distortion(distortion)
-            self._lenses = [
-                undistortion(K, coefficients, s.size) for K, s in zip(self.intrinsics, sequences, strict=True)
-            ]
-            self.intrinsics = [lens.intrinsics for lens in self._lenses]
+        self._lenses = undistortions(self.intrinsics, [s.size for s in sequences], distortion)
+        self.intrinsics = [
+            K if lens is None else lens.intrinsics
+            for K, lens in zip(self.intrinsics, self._lenses, strict=True)
+        ]
 
     @staticmethod
     def _check_header(path: Path, size: tuple[int, int]) -> None:
@@ -262,8 +260,8 @@ class FrameFolderEvaluation(Dataset):
             assert self.depth_scale is not None
             depth = read_depth_png(path, self.depth_scale, size)
         K = self.intrinsics[self._sequence[index]].clone()
-        if self._lenses is not None:
-            lens = self._lenses[self._sequence[index]]
+        lens = self._lenses[self._sequence[index]]
+        if lens is not None:
             image, depth = lens.image(image), lens.depth(depth)
         if bool((depth > 0).all()):
             # Dense ground truth: inpainting has nothing to fill and returns it unchanged.
