@@ -44,7 +44,14 @@ Usage::
     python -m benchmarks.frames_study --focal-error 0.15 --variants "strides 4, 8, 16"  # a rough calibration
     python -m benchmarks.frames_study --distortion=-0.25,0.08,0,0 --variants "$R;$R, undistorted"  # a lens
     python -m benchmarks.frames_study --field-of-view 68.17 --variants "$R"  # its undistorted view
+    python -m benchmarks.frames_study --scene motorcycle --variants "$R"   # a real scene, re-filmed
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
+
+``--scene motorcycle`` films, in place of the rooms, the one real photograph with
+measured depth that scikit-image ships (the Middlebury 2014 motorcycle), re-filmed along
+slow hand-held paths by :mod:`benchmarks.real_scene`; the held-out video is another path
+of the same scene, so it tells how the depth holds up between views, not on another
+scene.
 
 ``--measure-static`` prints the frame-to-frame change that static-frame dropping
 measures (:func:`~depthnormal.sfm.data.frames.frame_changes`) for frames at rest with
@@ -56,6 +63,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -63,9 +71,9 @@ from typing import Any
 
 import torch
 
+from benchmarks.frames_variants import VARIANTS
 from benchmarks.hand_held import (
     FIELD_OF_VIEW,
-    HIGH_SIZE,
     TRAIN_SIZE,
     VIDEO_SIZE,
     hand_held_video,
@@ -73,6 +81,7 @@ from benchmarks.hand_held import (
     median_flow,
 )
 from benchmarks.harness import machine, markdown_table
+from benchmarks.real_scene import refilmed_video
 from depthnormal.sfm import (
     QUICK,
     build_models,
@@ -82,91 +91,11 @@ from depthnormal.sfm import (
     train,
 )
 from depthnormal.sfm.data import with_synthetic_prior
-from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder
+from depthnormal.sfm.data.frames import FrameFolder
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import initial_weights
 from depthnormal.synthetic.export import write_frames
-
-#: The hand-held recipe of docs/tutorials/own_video.rst (a variant's name and options); the
-#: variants named after it change one thing.
-_HAND_HELD_RECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
-_RECIPE: dict[str, Any] = {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "street+rooms"}
-
-#: The variants: FrameFolder options, the training size, how training starts ("pretrained":
-#: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
-#: as it is), "prior": synthetic sequences trained beside the video (``prior_sequences``; of the
-#: ``prior_scenes``, street by default),
-#: "objective": ObjectiveConfig fields changed from the quick recipe's and "disparity_head" DispNet's head.
-VARIANTS: dict[str, dict[str, Any]] = {
-    "every frame, stride 1": {"strides": 1},
-    "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
-    "strides 1, 2, 4": {"strides": (1, 2, 4)},
-    "frame stride 5": {"strides": 5},
-    "dropped + strides 1, 2, 4": {"strides": (1, 2, 4), "static_threshold": STATIC_THRESHOLD},
-    f"stride 1 at {HIGH_SIZE[0]}x{HIGH_SIZE[1]}": {"strides": 1, "size": HIGH_SIZE},
-    "strides 4, 8, 16": {"strides": (4, 8, 16)},
-    "strides 8, 16, 32": {"strides": (8, 16, 32)},
-    "street network, not trained on the video": {"strides": 1, "pretrained": True, "train": False},
-    "from the street network, strides 1, 2, 4": {"strides": (1, 2, 4), "pretrained": True},
-    "from the street network, strides 4, 8, 16": {"strides": (4, 8, 16), "pretrained": True},
-    "from the street network, strides 1, 2, 4, lr 1e-4": {
-        "strides": (1, 2, 4),
-        "pretrained": True,
-        "learning_rate": 1e-4,
-    },
-    "from the street network, strides 4, 8, 16, lr 1e-4": {
-        "strides": (4, 8, 16),
-        "pretrained": True,
-        "learning_rate": 1e-4,
-    },
-    "strides 1, 2, 4 + 48 street sequences": {"strides": (1, 2, 4), "prior": 48},
-    "strides 4, 8, 16 + 3 street sequences": {"strides": (4, 8, 16), "prior": 3},
-    "strides 4, 8, 16 + 6 street sequences": {"strides": (4, 8, 16), "prior": 6},
-    "strides 4, 8, 16 + 12 street sequences": {"strides": (4, 8, 16), "prior": 12},
-    "dropped + strides 4, 8, 16 + 12 street sequences": {
-        "strides": (4, 8, 16),
-        "static_threshold": STATIC_THRESHOLD,
-        "prior": 12,
-    },
-    "strides 8, 16, 32 + 12 street sequences": {"strides": (8, 16, 32), "prior": 12},
-    "strides 4, 8, 16 + 24 street sequences": {"strides": (4, 8, 16), "prior": 24},
-    "strides 4, 8, 16 + 48 street sequences": {"strides": (4, 8, 16), "prior": 48},
-    "strides 4, 8, 16 + 96 street sequences": {"strides": (4, 8, 16), "prior": 96},
-    "strides 4, 8, 16, automask": {"strides": (4, 8, 16), "objective": {"automask": True}},
-    "strides 4, 8, 16 + 12 street sequences, automask": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "objective": {"automask": True},
-    },
-    "strides 4, 8, 16 + 12 street sequences, automask + minimum": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "objective": {"automask": True, "min_reprojection": True},
-    },
-    "strides 4, 8, 16 + 12 walked rooms": {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "rooms"},
-    _HAND_HELD_RECIPE: dict(_RECIPE),
-    f"{_HAND_HELD_RECIPE}, matched exposure": {**_RECIPE, "objective": {"match_exposure": True}},
-    f"{_HAND_HELD_RECIPE}, L1": {**_RECIPE, "objective": {"ssim_weight": 0.0}},
-    f"{_HAND_HELD_RECIPE}, L1, matched exposure": {
-        **_RECIPE,
-        "objective": {"ssim_weight": 0.0, "match_exposure": True},
-    },
-    f"{_HAND_HELD_RECIPE}, mirrored + colour jitter": {
-        **_RECIPE,
-        "augment": {"flip_augment": True, "color_augment": 0.2},
-    },
-    f"{_HAND_HELD_RECIPE}, mirrored + colour jitter + zoom": {
-        **_RECIPE,
-        "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
-    },
-    f"{_HAND_HELD_RECIPE}, undistorted": {**_RECIPE, "undistort": True},
-    "strides 4, 8, 16 + 12 street sequences, exp head": {
-        "strides": (4, 8, 16),
-        "prior": 12,
-        "disparity_head": "exp",
-    },
-}
 
 
 def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
@@ -207,14 +136,18 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     started = time.perf_counter()
     train_seed = args.seed if args.train_seed is None else args.train_seed
     lens = None if args.distortion is None else tuple(parse_distortion(args.distortion).tolist())
-    train_video = hand_held_video(
-        args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens,
-        field_of_view=args.field_of_view,
-    )  # fmt: skip
-    test_video = hand_held_video(
-        args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure, distortion=lens,
-        field_of_view=args.field_of_view,
-    )  # fmt: skip
+    if args.scene == "motorcycle":
+        train_video = refilmed_video(args.seed, args.frames, args.static)
+        test_video = refilmed_video(args.seed + 1000, args.test_frames, 0)
+    else:
+        train_video = hand_held_video(
+            args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens,
+            field_of_view=args.field_of_view,
+        )  # fmt: skip
+        test_video = hand_held_video(
+            args.seed + 1000, args.test_frames, args.speed, 0, exposure=args.exposure, distortion=lens,
+            field_of_view=args.field_of_view,
+        )  # fmt: skip
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
     rendered = time.perf_counter() - started
@@ -295,13 +228,25 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             tables[evaluated].append(_row(name, label, metrics))
     flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
     print(f"{machine()}")
+    if args.scene == "motorcycle":
+        video = (
+            f"the Middlebury motorcycle re-filmed along path seed {args.seed} (test: path seed "
+            f"{args.seed + 1000} of the same scene), {args.frames} frames ({args.static} at rest; "
+            f"then a median flow of {flow:.2f} px/frame at 128 wide); "
+            f"focal lengths off by {args.focal_error:+.0%} in training; "
+            f"{math.degrees(2 * math.atan(VIDEO_SIZE[1] / 2 / float(train_video.intrinsics[0, 0]))):.1f} "
+            "degree field of view; "
+        )
+    else:
+        video = (
+            f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
+            f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
+            f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
+            f"focal lengths off by {args.focal_error:+.0%} in training; lens distortion {args.distortion}; "
+            f"{args.field_of_view:g} degree field of view; "
+        )
     print(
-        f"room seed {args.seed} (test: seed {args.seed + 1000}), {args.frames} frames "
-        f"({args.static} at rest) at {args.speed} x the room camera's pace (then a median flow of "
-        f"{flow:.2f} px/frame at 128 wide); exposure step {args.exposure}; "
-        f"focal lengths off by {args.focal_error:+.0%} in training; lens distortion {args.distortion}; "
-        f"{args.field_of_view:g} degree field of view; "
-        f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
+        video + f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} video, trained at "
         f"{TRAIN_SIZE[0]}x{TRAIN_SIZE[1]} unless named; quick recipe, {steps1} + "
         f"{args.steps - steps1} steps, seed {train_seed}; median scaling, cap 80 m"
     )
@@ -324,7 +269,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--test-frames", type=int, default=None, help="frames of the test video (default: --frames / 4)"
     )
-    parser.add_argument("--speed", type=float, default=0.25, help="camera pace, times the room family's")
+    parser.add_argument(
+        "--scene",
+        choices=("room", "motorcycle"),
+        default="room",
+        help="what the videos film: a synthetic room (default), or the real Middlebury motorcycle "
+        "re-filmed by benchmarks.real_scene (both videos: other camera paths of that one scene)",
+    )
+    parser.add_argument(
+        "--speed", type=float, default=None, help="camera pace, times the room family's (default 0.25)"
+    )
     parser.add_argument(
         "--exposure",
         type=float,
@@ -388,6 +342,19 @@ def main(argv: list[str] | None = None) -> None:
         args.variants = [n for n in VARIANTS if lens or not VARIANTS[n].get("undistort")]
     if args.distortion is None and any(VARIANTS[n].get("undistort") for n in args.variants):
         parser.error("the ', undistorted' variants need --distortion (a lens to undistort)")
+    if args.scene == "motorcycle":
+        rendered_only = {
+            "--speed": args.speed is not None,
+            "--exposure": args.exposure != 0,
+            "--distortion": args.distortion is not None,
+            "--field-of-view": args.field_of_view != FIELD_OF_VIEW,
+        }
+        if any(rendered_only.values()):
+            given = ", ".join(name for name, used in rendered_only.items() if used)
+            verb = "applies" if "," not in given else "apply"
+            parser.error(f"{given} {verb} only to --scene room (the motorcycle video is a real photograph's)")
+    if args.speed is None:
+        args.speed = 0.25
     if args.static is None:
         args.static = args.frames // 3
     if args.test_frames is None:

@@ -132,7 +132,10 @@ def hand_held_video(
 
 
 def median_flow(video: SyntheticSequence, width: int = 128, start: int = 0) -> float:
-    """Median optical flow (pixels a frame at ``width`` pixels wide) of the frames from ``start`` on."""
+    """Median optical flow (pixels a frame at ``width`` pixels wide) of the frames from ``start`` on.
+
+    Pixels without depth (0) are left out.
+    """
     h, w = video.images.shape[-2:]
     K = video.intrinsics.double()
     v, u = torch.meshgrid(
@@ -145,7 +148,8 @@ def median_flow(video: SyntheticSequence, width: int = 128, start: int = 0) -> f
         T = video.relative_pose(t, t + 1).double()
         moved = K @ (T[:3, :3] @ points + T[:3, 3:])
         uv = moved[:2] / moved[2:]
-        flows.append((uv - (K @ rays)[:2]).norm(dim=0))
+        known = video.depth[t].reshape(-1) > 0
+        flows.append((uv - (K @ rays)[:2]).norm(dim=0)[known])
     return float(torch.cat(flows).median()) * width / w
 
 

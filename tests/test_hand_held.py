@@ -9,7 +9,7 @@ import pytest
 import torch
 from reference import inverse_brown_conrady
 
-from benchmarks import frames_study
+from benchmarks import frames_study, frames_variants
 from benchmarks.hand_held import (
     NOISE,
     exposure_gains,
@@ -117,8 +117,8 @@ def test_a_rough_calibration_scales_the_focal_lengths_only() -> None:
 
 
 def test_the_undistorted_variants_need_a_lens(capsys) -> None:
-    undistorted = [name for name, options in frames_study.VARIANTS.items() if options.get("undistort")]
-    assert undistorted == [f"{frames_study._HAND_HELD_RECIPE}, undistorted"]
+    undistorted = [name for name, options in frames_variants.VARIANTS.items() if options.get("undistort")]
+    assert undistorted == [f"{frames_variants.HAND_HELD_RECIPE}, undistorted"]
     with pytest.raises(SystemExit) as stop:
         frames_study.main(["--variants", undistorted[0], "--steps", "1"])
     assert stop.value.code == 2
