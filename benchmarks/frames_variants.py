@@ -14,7 +14,7 @@ from depthnormal.sfm.data.frames import STATIC_THRESHOLD
 
 #: The hand-held recipe of docs/tutorials/own_video.rst (a variant's name and options); the
 #: variants named after it change one thing.
-HAND_HELDRECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
+HAND_HELD_RECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
 RECIPE: dict[str, Any] = {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "street+rooms"}
 
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
@@ -69,22 +69,22 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "objective": {"automask": True, "min_reprojection": True},
     },
     "strides 4, 8, 16 + 12 walked rooms": {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "rooms"},
-    HAND_HELDRECIPE: dict(RECIPE),
-    f"{HAND_HELDRECIPE}, matched exposure": {**RECIPE, "objective": {"match_exposure": True}},
-    f"{HAND_HELDRECIPE}, L1": {**RECIPE, "objective": {"ssim_weight": 0.0}},
-    f"{HAND_HELDRECIPE}, L1, matched exposure": {
+    HAND_HELD_RECIPE: dict(RECIPE),
+    f"{HAND_HELD_RECIPE}, matched exposure": {**RECIPE, "objective": {"match_exposure": True}},
+    f"{HAND_HELD_RECIPE}, L1": {**RECIPE, "objective": {"ssim_weight": 0.0}},
+    f"{HAND_HELD_RECIPE}, L1, matched exposure": {
         **RECIPE,
         "objective": {"ssim_weight": 0.0, "match_exposure": True},
     },
-    f"{HAND_HELDRECIPE}, mirrored + colour jitter": {
+    f"{HAND_HELD_RECIPE}, mirrored + colour jitter": {
         **RECIPE,
         "augment": {"flip_augment": True, "color_augment": 0.2},
     },
-    f"{HAND_HELDRECIPE}, mirrored + colour jitter + zoom": {
+    f"{HAND_HELD_RECIPE}, mirrored + colour jitter + zoom": {
         **RECIPE,
         "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
     },
-    f"{HAND_HELDRECIPE}, undistorted": {**RECIPE, "undistort": True},
+    f"{HAND_HELD_RECIPE}, undistorted": {**RECIPE, "undistort": True},
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,

@@ -69,15 +69,23 @@ class RealScene:
     intrinsics: Tensor
 
 
+def real_scene(image: Tensor, depth: Tensor, valid: Tensor, intrinsics: Tensor) -> RealScene:
+    """A photograph ``(3, H, W)`` with depth ``(H, W)`` (filled where ``valid`` is false) as a scene.
+
+    A pixel counts as measured where ``valid`` and no depth edge is in its 3x3
+    neighbourhood (its largest depth below :data:`EDGE_RATIO` times its smallest).
+    """
+    depth = depth.to(torch.float64)
+    largest = F.max_pool2d(depth[None, None], 3, stride=1, padding=1)[0, 0]
+    smallest = -F.max_pool2d(-depth[None, None], 3, stride=1, padding=1)[0, 0]
+    measured = valid.bool() & (largest < EDGE_RATIO * smallest)
+    return RealScene(image.to(torch.float64), depth, measured, intrinsics.to(torch.float64))
+
+
 def motorcycle_scene() -> RealScene:
     """The Middlebury 2014 motorcycle (scikit-image's copy, 500 x 741) as a :class:`RealScene`."""
     sample = middlebury_motorcycle(step=1, dtype=torch.float64)
-    depth = sample.depth[0]
-    # A depth edge: the 3x3 neighbourhood's largest depth over its smallest.
-    largest = F.max_pool2d(depth[None], 3, stride=1, padding=1)[0, 0]
-    smallest = -F.max_pool2d(-depth[None], 3, stride=1, padding=1)[0, 0]
-    measured = sample.valid[0, 0] & (largest < EDGE_RATIO * smallest)
-    return RealScene(sample.image[0], depth[0], measured, sample.intrinsics)
+    return real_scene(sample.image[0], sample.depth[0, 0], sample.valid[0, 0], sample.intrinsics)
 
 
 def video_intrinsics(scene: RealScene, size: tuple[int, int] = VIDEO_SIZE) -> Tensor:

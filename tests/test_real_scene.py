@@ -1,0 +1,209 @@
+"""The re-filmed real scene of the frames study (benchmarks.real_scene)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from benchmarks import frames_study
+from benchmarks.hand_held import NOISE, median_flow
+from benchmarks.real_scene import (
+    CROP,
+    LOOK_AT,
+    hand_held_path,
+    real_scene,
+    refilm_frame,
+    refilmed_video,
+    surface,
+    video_intrinsics,
+)
+from depthnormal.geometry import inverse_warp
+from depthnormal.geometry.pose import euler_to_rotation_matrix
+
+_PHOTO = (60, 80)
+_FRAME = (24, 32)
+_K = torch.tensor([[100.0, 0.0, 41.0], [0.0, 100.0, 28.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
+# The plane n . X = d0 (photograph camera frame): tilted back and to the side, 2 to 3 m away.
+_NORMAL = torch.tensor([0.25, -0.3, 1.0], dtype=torch.float64)
+_D0 = 2.5
+
+
+def _pixels(size: tuple[int, int]) -> torch.Tensor:
+    v, u = torch.meshgrid(
+        torch.arange(size[0], dtype=torch.float64), torch.arange(size[1], dtype=torch.float64), indexing="ij"
+    )
+    return torch.stack([u, v, torch.ones_like(u)], -1)
+
+
+def _plane_photo() -> tuple[torch.Tensor, torch.Tensor]:
+    """An image whose colour is linear in the photograph's pixel coordinates, and the plane's depth."""
+    pixels = _pixels(_PHOTO)
+    rays = pixels @ torch.linalg.inv(_K).T
+    depth = _D0 / (rays @ _NORMAL)
+    u, v = pixels[..., 0], pixels[..., 1]
+    image = torch.stack([u / _PHOTO[1], v / _PHOTO[0], 0.5 + 0 * u])
+    return image, depth
+
+
+def _pose(angles: tuple[float, float, float], t: tuple[float, float, float]) -> torch.Tensor:
+    T = torch.eye(4, dtype=torch.float64)
+    T[:3, :3] = euler_to_rotation_matrix(torch.tensor(angles, dtype=torch.float64))
+    T[:3, 3] = torch.tensor(t, dtype=torch.float64)
+    return T
+
+
+def test_the_crop_intrinsics_see_the_central_crop_of_the_photograph() -> None:
+    image, depth = _plane_photo()
+    K = video_intrinsics(real_scene(image, depth, depth > 0, _K), _FRAME)
+    # The frame's corner pixel centres map to the photograph's crop corners (pixel edges at -0.5).
+    to_photo = _K @ torch.linalg.inv(K)
+    corners = torch.tensor([[-0.5, -0.5, 1.0], [_FRAME[1] - 0.5, _FRAME[0] - 0.5, 1.0]], dtype=torch.float64)
+    photo_corners = corners @ to_photo.T
+    crop_h, crop_w = CROP * _PHOTO[0], CROP * _PHOTO[0] * _FRAME[1] / _FRAME[0]
+    expected = torch.tensor(
+        [
+            [(_PHOTO[1] - crop_w) / 2 - 0.5, (_PHOTO[0] - crop_h) / 2 - 0.5, 1.0],
+            [(_PHOTO[1] + crop_w) / 2 - 0.5, (_PHOTO[0] + crop_h) / 2 - 0.5, 1.0],
+        ],
+        dtype=torch.float64,
+    )
+    torch.testing.assert_close(photo_corners, expected, rtol=0, atol=1e-9)
+    assert float(K[0, 0]) == float(K[1, 1])
+
+
+@pytest.mark.parametrize(
+    "pose", [_pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), _pose((0.02, -0.015, 0.01), (0.06, -0.02, 0.03))]
+)
+def test_a_refilmed_plane_has_the_planes_depth_and_colour_in_the_new_view(pose: torch.Tensor) -> None:
+    image, depth = _plane_photo()
+    scene = real_scene(image, depth, depth > 0, _K)
+    K = video_intrinsics(scene, _FRAME)
+    frame = refilm_frame(surface(scene), pose, K, _FRAME)
+    assert bool(frame.covered.all())
+    assert bool((frame.depth > 0).all())
+    # Where the target pixel's ray meets the plane: X_s = R^T (z ray - t) with n . X_s = d0.
+    R, t = pose[:3, :3], pose[:3, 3]
+    rays = _pixels(_FRAME) @ torch.linalg.inv(K).T
+    n_target = R @ _NORMAL
+    z = (_D0 + n_target @ t) / (rays @ n_target)
+    torch.testing.assert_close(frame.depth[0], z, rtol=2e-3, atol=0)
+    points = (z[..., None] * rays - t) @ R  # (R^T (X - t)) for each row X
+    photo_pixels = points @ _K.T
+    u, v = photo_pixels[..., 0] / photo_pixels[..., 2], photo_pixels[..., 1] / photo_pixels[..., 2]
+    # The colour of the photograph where the ray meets it, within a quarter of a frame pixel
+    # (the mean of the splats a pixel gets is centred on it up to their rounding).
+    photo_per_frame = CROP * _PHOTO[0] / _FRAME[0]
+    quarter = 0.25 * photo_per_frame
+    torch.testing.assert_close(frame.image[0], u / _PHOTO[1], rtol=0, atol=quarter / _PHOTO[1])
+    torch.testing.assert_close(frame.image[1], v / _PHOTO[0], rtol=0, atol=quarter / _PHOTO[0])
+    assert float((frame.image[0] - u / _PHOTO[1]).abs().mean()) < 0.1 * photo_per_frame / _PHOTO[1]
+
+
+def _step_scene() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """A square 2 m away in front of a wall 4 m away, one pixel of the wall unmeasured."""
+    depth = torch.full(_PHOTO, 4.0, dtype=torch.float64)
+    depth[20:40, 30:50] = 2.0
+    valid = torch.ones(_PHOTO, dtype=torch.bool)
+    valid[10, 10] = False
+    image = torch.rand(3, *_PHOTO, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    return image, depth, valid
+
+
+def test_a_depth_edge_has_no_ground_truth_between_its_sides() -> None:
+    image, depth, valid = _step_scene()
+    scene = real_scene(image, depth, valid, _K)
+    assert not bool(scene.measured[10, 10])
+    assert bool(scene.measured[10, 12])
+    assert not bool(scene.measured[20, 40])
+    assert not bool(scene.measured[19, 40])
+    K = video_intrinsics(scene, _FRAME)
+    frame = refilm_frame(surface(scene), _pose((0.0, 0.01, 0.0), (0.1, 0.0, 0.0)), K, _FRAME)
+    truth = frame.depth[0][frame.depth[0] > 0]
+    # Every pixel with ground truth sees one side: the strip joining them has none.
+    on_a_side = ((truth - 2.0).abs() < 0.02 * 2.0) | ((truth - 4.0).abs() < 0.02 * 4.0)
+    assert bool(on_a_side.all())
+    assert bool(((truth - 2.0).abs() < 0.05).any())
+    assert bool(((truth - 4.0).abs() < 0.05).any())
+    # The camera moved 10 cm right: the strip left of the square widens into view, pixels without depth.
+    assert int((frame.depth[0] == 0).sum()) > 6
+
+
+def test_pixels_past_the_photograph_have_no_depth_and_a_filled_image() -> None:
+    image, depth = _plane_photo()
+    scene = real_scene(image, depth, depth > 0, _K)
+    K = video_intrinsics(scene, _FRAME)
+    frame = refilm_frame(surface(scene), _pose((0.2, 0.0, 0.0), (0.0, 0.0, 0.0)), K, _FRAME)  # 11 deg turned
+    assert 0 < int((~frame.covered).sum()) < frame.covered.numel()
+    assert bool((frame.depth[0][~frame.covered] == 0).all())
+    assert bool((frame.depth[0][frame.covered] > 0).all())
+    assert bool(torch.isfinite(frame.image).all())
+    assert float(frame.image.min()) >= 0
+    assert float(frame.image.max()) <= 1
+
+
+def test_the_hand_held_path_rests_sways_and_keeps_the_scene_in_view() -> None:
+    poses = hand_held_path(3, frames=200, static=20, sway=0.08)
+    assert torch.equal(poses[0], poses[19])
+    assert not torch.allclose(poses[20], poses[21])
+    centres = -(poses[:, :3, :3].transpose(1, 2) @ poses[:, :3, 3:])[..., 0]
+    assert float(centres.norm(dim=1).max()) < 0.08 * math.sqrt(1 + 2 * 0.35**2) + 1e-9
+    assert float(centres[:, 0].max() - centres[:, 0].min()) > 0.08  # it does sway
+    # The look-at point stays within a degree of the optical axis (the tremor's quarter and the
+    # small-angle turns' approximation).
+    ahead = poses[:, :3, :3] @ torch.tensor([0.0, 0.0, LOOK_AT], dtype=torch.float64) + poses[:, :3, 3]
+    off_axis = torch.atan2(ahead[:, :2].norm(dim=1), ahead[:, 2])
+    assert float(off_axis.max()) < math.radians(1.0)
+    assert torch.equal(hand_held_path(3, 50, 5), hand_held_path(3, 50, 5))
+    assert not torch.allclose(hand_held_path(4, 50, 5), hand_held_path(3, 50, 5))
+
+
+def test_a_refilmed_video_is_consistent_with_its_depth_and_poses() -> None:
+    pytest.importorskip("skimage")
+    video = refilmed_video(1, frames=40, static=4, size=(96, 128), noise=0.0, sway=0.2)
+    assert video.family == "motorcycle"
+    assert len(video) == 40
+    assert torch.equal(video.images[0], video.images[3])  # at rest
+    known = video.depth > 0
+    assert 0.7 < float(known.float().mean()) < 0.95  # the photograph's holes and edges have none
+    assert float(video.depth[known].min()) > 2.0
+    assert float(video.depth[known].max()) < 5.1
+    assert median_flow(video, start=4) > 0.1
+    # Frame 39 warped into frame 20 through frame 20's depth and the true pose reproduces frame 20;
+    # through a pose 2 cm off it does not.
+    target, source = 20, 39
+    K = video.intrinsics[None]
+    pose = video.relative_pose(target, source)[None]
+    moved = pose.clone()
+    moved[:, 0, 3] += 0.02
+    errors = []
+    for T in (pose, moved):
+        warped, valid = inverse_warp(
+            video.images[source : source + 1],
+            video.depth[target : target + 1],
+            T,
+            K,
+            valid=known[target : target + 1],
+        )
+        error = (warped - video.images[target : target + 1]).abs().mean(1, keepdim=True)
+        errors.append(float(error[valid].mean()))
+    assert errors[0] < 0.02
+    assert errors[1] > 1.5 * errors[0]
+
+
+def test_a_noisy_refilmed_video_adds_fresh_noise_to_every_frame() -> None:
+    pytest.importorskip("skimage")
+    video = refilmed_video(0, frames=3, static=3, size=(24, 32))
+    difference = (video.images[0] - video.images[1]).std()
+    assert 0.8 * 2**0.5 * NOISE < difference < 1.05 * 2**0.5 * NOISE
+
+
+def test_the_motorcycle_study_refuses_the_rendered_rooms_options(capsys) -> None:
+    for options in (["--speed", "0.3"], ["--exposure", "0.02", "--field-of-view", "80"]):
+        with pytest.raises(SystemExit) as stop:
+            frames_study.main(["--scene", "motorcycle", "--steps", "1", *options])
+        assert stop.value.code == 2
+        error = capsys.readouterr().err
+        assert "only to --scene room" in error
+        assert all(o in error for o in options if o.startswith("--"))
