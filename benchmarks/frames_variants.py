@@ -85,6 +85,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
     },
     f"{HAND_HELD_RECIPE}, undistorted": {**RECIPE, "undistort": True},
+    f"{HAND_HELD_RECIPE}, exp head": {**RECIPE, "disparity_head": "exp"},
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,
