@@ -86,6 +86,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     },
     f"{HAND_HELD_RECIPE}, undistorted": {**RECIPE, "undistort": True},
     f"{HAND_HELD_RECIPE}, exp head": {**RECIPE, "disparity_head": "exp"},
+    "strides 8, 16, 32 + 12 street sequences + 12 walked rooms": {**RECIPE, "strides": (8, 16, 32)},
+    "strides 8, 16, 32 + 12 street sequences + 12 walked rooms, exp head": {
+        **RECIPE,
+        "strides": (8, 16, 32),
+        "disparity_head": "exp",
+    },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,
