@@ -6,9 +6,10 @@ import math
 
 import pytest
 import torch
+import torch.nn.functional as F
 
-from benchmarks import frames_study
-from benchmarks.hand_held import NOISE, median_flow
+from benchmarks import depth_ambiguity, frames_study
+from benchmarks.hand_held import NOISE, hand_held_video, median_flow
 from benchmarks.real_scene import (
     CROP,
     LOOK_AT,
@@ -19,7 +20,7 @@ from benchmarks.real_scene import (
     surface,
     video_intrinsics,
 )
-from depthnormal.geometry import inverse_warp
+from depthnormal.geometry import inverse_warp, scale_intrinsics
 from depthnormal.geometry.pose import euler_to_rotation_matrix
 
 _PHOTO = (60, 80)
@@ -207,3 +208,55 @@ def test_the_motorcycle_study_refuses_the_rendered_rooms_options(capsys) -> None
         error = capsys.readouterr().err
         assert "only to --scene room" in error
         assert all(o in error for o in options if o.startswith("--"))
+
+
+def test_the_ambiguity_snippets_are_the_videos_frames_at_the_training_size() -> None:
+    video = hand_held_video(0, frames=30, speed=1.0, static=0, size=(48, 64))
+    targets = depth_ambiguity.spaced_targets(video, stride=4, start=2, count=3)
+    assert targets == [6, 16, 25]
+    batch = depth_ambiguity.snippets(video, 4, targets, size=(24, 32))
+    assert batch["sources"].shape == (3, 2, 3, 24, 32)
+    torch.testing.assert_close(batch["poses"][1, 1], video.relative_pose(16, 20).double())
+    torch.testing.assert_close(batch["intrinsics"][0], scale_intrinsics(video.intrinsics.double(), 2.0))
+    torch.testing.assert_close(batch["target"][2], F.avg_pool2d(video.images[25].double(), 2))
+    with pytest.raises(ValueError, match="no snippet at stride 16"):
+        depth_ambiguity.spaced_targets(video, stride=16, start=0, count=2)
+
+
+def test_the_mirrored_depth_swaps_near_and_far_about_the_fixation_point() -> None:
+    depth = torch.tensor([1.0, 2.0, 2.75, 4.0, 5.0], dtype=torch.float64).view(1, 1, 1, 5)
+    candidates = depth_ambiguity.candidate_depths(depth, fixation=2.75)
+    mirrored = candidates["mirrored"].flatten()
+    assert float(mirrored[2]) == pytest.approx(2.75)  # the fixated point stays
+    assert bool((mirrored[1:] < mirrored[:-1]).all())  # order reversed
+    inverse = 1.0 / depth.flatten()
+    torch.testing.assert_close(1.0 / mirrored[1:], 2.0 / 2.75 - inverse[1:])  # reflected inverse depth
+    assert float(mirrored[0]) > 0  # beyond the reflection's reach: clamped, in front of the camera
+    assert torch.equal(candidates["flat"], torch.full_like(depth, 2.75))
+
+
+def test_a_free_pose_helps_a_flat_depth_but_not_past_the_truth() -> None:
+    video = hand_held_video(1, frames=24, speed=1.0, static=0, size=(96, 128), noise=0.0)
+    batch = depth_ambiguity.snippets(video, 6, [6, 12, 17], size=(48, 64))
+    depths = depth_ambiguity.candidate_depths(batch["depth"], float(batch["depth"].median()))
+    with torch.no_grad():
+        fixed_true = float(depth_ambiguity.photometric(batch, depths["true"]))
+        fixed_flat = float(depth_ambiguity.photometric(batch, depths["flat"]))
+    fitted_true = depth_ambiguity.fitted_photometric(batch, depths["true"], steps=60)
+    fitted_flat = depth_ambiguity.fitted_photometric(batch, depths["flat"], steps=60)
+    assert fixed_true < fixed_flat
+    assert fitted_flat < fixed_flat  # the pose absorbs part of what the flat depth gets wrong
+    assert fitted_true < fitted_flat  # but not all of it: the room's parallax tells the truth apart
+    assert fitted_true <= fixed_true
+
+
+def test_the_training_dynamics_rows_follow_the_sigmoid_head() -> None:
+    video = hand_held_video(0, frames=40, speed=1.0, static=4, size=(48, 64))
+    rows = depth_ambiguity.dynamics(video, start=4, steps=2, every=1, size=(24, 32))
+    assert [row[0] for row in rows] == ["1", "2"]
+    for _, mean, cv, at_bound, predicted, true in rows:
+        assert 0.01 < float(mean) < 10.01
+        assert float(cv) >= 0
+        assert 0 <= float(at_bound) <= 1
+        assert float(true) > 0
+        assert float(predicted) >= 0

@@ -1,0 +1,62 @@
+"""Draw the "A real scene, re-filmed" picture of the "Your own video" tutorial.
+
+python docs/make_real_scene_figure.py RUN_DIR [RUN_DIR ...]      # seconds
+
+``RUN_DIR``: runs of ``python -m benchmarks.frames_study --scene motorcycle --seed 0``
+(each holds ``checkpoint.pt`` and ``config.json``), drawn in the order given. For frame
+80 of the training video (path seed 0): the frame, its ground-truth depth (black: none)
+and each run's predicted depth, median-scaled to the ground truth and drawn on the
+ground truth's colour scale, written to ``docs/_static/own_video_real_scene.png``.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+import torch
+import torch.nn.functional as F
+from PIL import Image
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.real_scene import refilmed_video  # noqa: E402
+from depthnormal.sfm import build_models, disparity_to_depth  # noqa: E402
+from depthnormal.sfm.checkpoint import load_checkpoint, load_config  # noqa: E402
+from depthnormal.viz import depth_to_rgb, make_panel  # noqa: E402
+
+STATIC = ROOT / "docs" / "_static"
+FRAME = 80
+
+
+def predicted_depth(run: pathlib.Path, image: torch.Tensor) -> torch.Tensor:
+    """The depth ``(1, H, W)`` that the run's DispNet predicts for ``image`` ``(3, H, W)``, at its size."""
+    config = load_config(run / "config.json")
+    disp_net, _ = build_models(config)
+    disp_net.load_state_dict(load_checkpoint(run / "checkpoint.pt")["disp_net"])
+    disp_net.eval()
+    small = F.interpolate(image[None], size=(config.height, config.width), mode="area")
+    with torch.no_grad():
+        depth = disparity_to_depth(disp_net(small)[0])
+    return F.interpolate(depth, size=image.shape[-2:], mode="bilinear", align_corners=False)[0]
+
+
+def main(runs: list[str]) -> None:
+    video = refilmed_video(0, FRAME + 1, FRAME // 3)
+    image, truth = video.images[FRAME], video.depth[FRAME]
+    known = truth > 0
+    inverse = 1.0 / truth[known]
+    vmin, vmax = float(inverse.quantile(0.02)), float(inverse.quantile(0.98))
+    tiles = [image, depth_to_rgb(truth, vmin=vmin, vmax=vmax, valid=known)]
+    for run in runs:
+        depth = predicted_depth(pathlib.Path(run), image)
+        depth = depth * truth[known].median() / depth[known].median()
+        tiles.append(depth_to_rgb(depth, vmin=vmin, vmax=vmax))
+    out = STATIC / "own_video_real_scene.png"
+    Image.fromarray(make_panel(tiles, columns=2)).save(out, optimize=True)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
