@@ -67,9 +67,10 @@ import math
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
+from torch.utils.data import Dataset
 
 from benchmarks.frames_variants import VARIANTS
 from benchmarks.hand_held import (
@@ -122,14 +123,21 @@ def rough_intrinsics(K: torch.Tensor, focal_error: float) -> str | None:
     return f"{float(K[0, 0]) * scale!r},{float(K[1, 1]) * scale!r},{float(K[0, 2])!r},{float(K[1, 2])!r}"
 
 
+def _as_dataset(items: list[dict[str, Any]]) -> Dataset:
+    """Evaluation items read once, as the dataset the evaluation functions index (a list is one)."""
+    return cast(Dataset, items)
+
+
 def street_network(args: argparse.Namespace, out: Path) -> Path:
     """The checkpoint that the "from the street network" variants start from (trained here without one)."""
     if args.pretrained is not None:
-        return args.pretrained
+        return Path(args.pretrained)
     config = dataclasses.replace(
         QUICK, seed=args.seed, out_dir=str(out / "runs" / "street_network"), val_every=0, preview_every=0
     )
-    return train(config, progress=False, overwrite=True).checkpoint
+    checkpoint = train(config, progress=False, overwrite=True).checkpoint
+    assert checkpoint is not None  # one process: it is rank 0
+    return checkpoint
 
 
 def run_study(args: argparse.Namespace, out: Path) -> None:
@@ -160,16 +168,17 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     for undistort in readings:
         distortion = args.distortion if undistort else None
         for evaluated, folder in (("held-out video", test_dir), ("training video", train_dir)):
-            data = FrameFolderEvaluation(folder.frames, folder.depth, distortion=distortion)
-            sets[evaluated, undistort] = [data[i] for i in range(len(data))]
+            assert folder.depth is not None  # write_frames wrote the .npy maps
+            evaluation = FrameFolderEvaluation(folder.frames, folder.depth, distortion=distortion)
+            sets[evaluated, undistort] = [evaluation[i] for i in range(len(evaluation))]
     steps1 = round(args.steps * 0.75)
     base = dataclasses.replace(
         QUICK, stage1_steps=steps1, stage2_steps=args.steps - steps1, seed=train_seed, val_every=0,
         preview_every=0, checkpoint_every=0, log_every=max(1, args.steps),
     )  # fmt: skip
     tables: dict[str, list[list[str]]] = {"held-out video": [], "training video": []}
-    for (evaluated, undistort), data in sets.items():
-        constant = evaluate_predictor(constant_predictor(), data)
+    for (evaluated, undistort), items in sets.items():
+        constant = evaluate_predictor(constant_predictor(), _as_dataset(items))
         name = "constant depth" + (", undistorted frames" if undistort else "")
         tables[evaluated].append(_row(name, "", constant))
     pretrained = street_network(args, out) if any(VARIANTS[n].get("pretrained") for n in names) else None
@@ -209,10 +218,12 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         )
         if trains:
             label = f"{len(snippets)} ({sum(len(k) for k in snippets.kept)} of {args.frames} frames)"
-            data = snippets
+            data: Dataset = snippets
             if prior:
-                data = with_synthetic_prior(snippets, prior, size, seed=train_seed, scenes=prior_scenes)
-                label += f" + {len(data) - len(snippets)} {prior_scenes}"
+                prior_data = with_synthetic_prior(snippets, prior, size, seed=train_seed, scenes=prior_scenes)
+                added = len(prior_data) - len(snippets)  # type: ignore[arg-type]  # a ConcatDataset: sized
+                label += f" + {added} {prior_scenes}"
+                data = prior_data
             result = train(config, progress=False, datasets=(data, None), overwrite=True)
             disp_net = result.disp_net
             timings.append(
@@ -224,7 +235,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             label = "none"
         disp_net.eval()
         for evaluated in tables:
-            metrics = evaluate_dataset(disp_net, sets[evaluated, undistort], input_size=size)
+            metrics = evaluate_dataset(disp_net, _as_dataset(sets[evaluated, undistort]), input_size=size)
             tables[evaluated].append(_row(name, label, metrics))
     flow = median_flow(train_video, start=args.static) if args.static < args.frames - 1 else 0.0
     print(f"{machine()}")
