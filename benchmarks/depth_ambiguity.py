@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 from collections.abc import Sequence
 
 import torch
@@ -46,12 +47,20 @@ from depthnormal.geometry import scale_intrinsics
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.inpaint import fill_invalid_depth
 from depthnormal.losses.objective import DepthNormalLoss, ObjectiveConfig
+from depthnormal.sfm import QUICK, build_models
+from depthnormal.sfm.step import training_step
 from depthnormal.synthetic import SyntheticSequence
 
 #: The photometric term scored: SSIM share 0.85 + L1, one scale, every pixel the warp fills.
 _PHOTOMETRIC = ObjectiveConfig(
     depth_normal=False, smoothness_weight=0.0, ssim_weight=0.85, explainability_weight=0.0
 )
+
+
+@functools.cache
+def _photometric_objective() -> DepthNormalLoss:
+    """The objective of :data:`_PHOTOMETRIC`, built once (a pose fit evaluates it every step)."""
+    return DepthNormalLoss(_PHOTOMETRIC)
 
 
 def spaced_targets(video: SyntheticSequence, stride: int, start: int, count: int) -> list[int]:
@@ -100,9 +109,10 @@ def snippets(
 
 def photometric(batch: dict[str, Tensor], depth: Tensor, poses: Tensor | None = None) -> Tensor:
     """The photometric term of ``depth`` ``(B, 1, h, w)`` with ``poses`` (default: the true ones)."""
-    objective = DepthNormalLoss(_PHOTOMETRIC)
     poses = batch["poses"] if poses is None else poses
-    _, terms = objective(batch["target"], batch["sources"], [depth], poses, batch["intrinsics"])
+    _, terms = _photometric_objective()(
+        batch["target"], batch["sources"], [depth], poses, batch["intrinsics"]
+    )
     return terms["photometric"]
 
 
@@ -166,9 +176,6 @@ def dynamics(
     Each step trains on 4 snippets drawn at random (strides 4, 8 or 16, targets after
     frame ``start``) at ``size``.
     """
-    from depthnormal.sfm import QUICK, build_models
-    from depthnormal.sfm.step import training_step
-
     config = dataclasses.replace(QUICK, seed=seed)
     disp_net, pose_net = build_models(config)
     objective = DepthNormalLoss(config.stage_objective(1))

@@ -76,6 +76,21 @@ def exposure_gains(seed: int, frames: int, step: float) -> torch.Tensor:
     return torch.exp(walk - walk.mean()).float()
 
 
+def rest_then_move(moving: torch.Tensor, static: int, frames: int) -> torch.Tensor:
+    """Poses ``(frames, 4, 4)``: ``static`` frames at the first of ``moving``, then ``moving`` on.
+
+    ``moving`` holds the poses of the frames from ``static`` on (at least one); frame ``k``
+    is at ``moving[max(0, k - static)]``.
+    """
+    return torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
+
+
+def with_sensor_noise(images: torch.Tensor, noise: float, seed: int) -> torch.Tensor:
+    """``images`` plus Gaussian noise of standard deviation ``noise`` drawn from ``seed``, in ``[0, 1]``."""
+    generator = torch.Generator().manual_seed(seed)
+    return (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
+
+
 def hand_held_video(
     seed: int,
     frames: int,
@@ -100,24 +115,19 @@ def hand_held_video(
     scene = make_scene("room", seed)
     scene = dataclasses.replace(scene, trajectory=slowed(scene.trajectory, speed)).to(torch.float32)
     moving = scene.trajectory.world_to_camera(max(1, frames - static)).to(torch.float32)
-    poses = torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
+    poses = rest_then_move(moving, static, frames)
     K = phone_intrinsics(*size, field_of_view).float()
     lens = None if distortion is None else lens_rendering(K, distortion, size)
-    rendered = {}
-    for k in range(frames):
-        key = max(0, k - static)
-        if key not in rendered:
-            rendered[key] = (
-                render_frame(scene, poses[k], K, *size)
-                if lens is None
-                else render_through_lens(scene, poses[k], lens)
-            )
+    # One rendering per pose: the frames at rest share the first.
+    rendered = [
+        render_frame(scene, pose, K, *size) if lens is None else render_through_lens(scene, pose, lens)
+        for pose in moving
+    ]
     views = [rendered[max(0, k - static)] for k in range(frames)]
-    generator = torch.Generator().manual_seed(seed)
     images = torch.stack([v.image for v in views])
     if exposure > 0:
         images = images * exposure_gains(seed, frames, exposure).view(-1, 1, 1, 1)
-    images = (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
+    images = with_sensor_noise(images, noise, seed)
     return SyntheticSequence(
         images=images,
         depth=torch.stack([v.depth for v in views]),

@@ -32,7 +32,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from benchmarks.hand_held import NOISE, VIDEO_SIZE
+from benchmarks.hand_held import NOISE, VIDEO_SIZE, rest_then_move, with_sensor_noise
 from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.inpaint import fill_invalid_depth
 from depthnormal.samples import middlebury_motorcycle
@@ -198,8 +198,8 @@ def refilm_frame(
     covered = count > 0
     image = (colour / count.clamp_min(1)[:, None]).T.reshape(1, 3, height, width)
     known = covered.reshape(1, 1, height, width)
-    if not bool(known.all()):
-        image = torch.cat([fill_invalid_depth(image[:, c : c + 1], known) for c in range(3)], 1)
+    if not bool(known.all()):  # each colour channel filled as a map of its own
+        image = fill_invalid_depth(image.transpose(0, 1), known.expand(3, 1, height, width)).transpose(0, 1)
     truth = torch.where(
         2 * measured_count >= count.clamp_min(1), measured_depth / measured_count.clamp_min(1), 0.0
     )
@@ -243,8 +243,7 @@ def hand_held_path(seed: int, frames: int, static: int, sway: float = 0.08) -> T
             )
         )
     path = Trajectory((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), tuple(waves), (0.0, 0.0, 0.0), tuple(turns))
-    moving = path.world_to_camera(max(1, frames - static))
-    return torch.cat([moving[:1].expand(static, 4, 4), moving])[:frames]
+    return rest_then_move(path.world_to_camera(max(1, frames - static)), static, frames)
 
 
 def refilmed_video(
@@ -268,15 +267,10 @@ def refilmed_video(
     K = video_intrinsics(scene, size)
     points = surface(scene)
     poses = hand_held_path(seed, frames, static, sway)
-    rendered: dict[int, RefilmedFrame] = {}
-    for k in range(frames):
-        key = max(0, k - static)
-        if key not in rendered:
-            rendered[key] = refilm_frame(points, poses[k], K, size)
+    # One rendering per pose: the frames at rest share the first.
+    rendered = [refilm_frame(points, pose, K, size) for pose in poses[min(static, frames - 1) :]]
     views = [rendered[max(0, k - static)] for k in range(frames)]
-    generator = torch.Generator().manual_seed(seed)
-    images = torch.stack([v.image for v in views]).float()
-    images = (images + noise * torch.randn(images.shape, generator=generator)).clamp(0, 1)
+    images = with_sensor_noise(torch.stack([v.image for v in views]).float(), noise, seed)
     depth = torch.stack([v.depth for v in views]).float()
     filled = fill_invalid_depth(depth.double(), depth > 0)
     normals = depth_to_normal(filled, K.expand(len(views), 3, 3)).float()

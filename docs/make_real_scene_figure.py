@@ -16,15 +16,14 @@ import pathlib
 import sys
 
 import torch
-import torch.nn.functional as F
 from PIL import Image
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.real_scene import refilmed_video  # noqa: E402
-from depthnormal.sfm import build_models, disparity_to_depth  # noqa: E402
-from depthnormal.sfm.checkpoint import load_checkpoint, load_config  # noqa: E402
+from depthnormal.sfm.predict import predict_depth  # noqa: E402
+from depthnormal.sfm.restore import read_run_checkpoint  # noqa: E402
 from depthnormal.viz import depth_to_rgb, make_panel  # noqa: E402
 
 STATIC = ROOT / "docs" / "_static"
@@ -33,14 +32,8 @@ FRAME = 80
 
 def predicted_depth(run: pathlib.Path, image: torch.Tensor) -> torch.Tensor:
     """The depth ``(1, H, W)`` that the run's DispNet predicts for ``image`` ``(3, H, W)``, at its size."""
-    config = load_config(run / "config.json")
-    disp_net, _ = build_models(config)
-    disp_net.load_state_dict(load_checkpoint(run / "checkpoint.pt")["disp_net"])
-    disp_net.eval()
-    small = F.interpolate(image[None], size=(config.height, config.width), mode="area")
-    with torch.no_grad():
-        depth = disparity_to_depth(disp_net(small)[0])
-    return F.interpolate(depth, size=image.shape[-2:], mode="bilinear", align_corners=False)[0]
+    restored = read_run_checkpoint(run / "checkpoint.pt", resume=False)
+    return predict_depth(restored.depth_network(), image, (restored.config.height, restored.config.width))
 
 
 def main(argv: list[str] | None = None) -> None:
