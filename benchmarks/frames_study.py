@@ -145,8 +145,8 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
     train_seed = args.seed if args.train_seed is None else args.train_seed
     lens = None if args.distortion is None else tuple(parse_distortion(args.distortion).tolist())
     if args.scene == "motorcycle":
-        train_video = refilmed_video(args.seed, args.frames, args.static)
-        test_video = refilmed_video(args.seed + 1000, args.test_frames, 0)
+        train_video = refilmed_video(args.seed, args.frames, args.static, forward=args.forward)
+        test_video = refilmed_video(args.seed + 1000, args.test_frames, 0, forward=args.forward)
     else:
         train_video = hand_held_video(
             args.seed, args.frames, args.speed, args.static, exposure=args.exposure, distortion=lens,
@@ -243,7 +243,8 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         video = (
             f"the Middlebury motorcycle re-filmed along path seed {args.seed} (test: path seed "
             f"{args.seed + 1000} of the same scene), {args.frames} frames ({args.static} at rest; "
-            f"then a median flow of {flow:.2f} px/frame at 128 wide); "
+            + ("" if args.forward is None else f"forward sway {args.forward:g} x the sideways one; ")
+            + f"then a median flow of {flow:.2f} px/frame at 128 wide); "
             f"focal lengths off by {args.focal_error:+.0%} in training; "
             f"{math.degrees(2 * math.atan(VIDEO_SIZE[1] / 2 / float(train_video.intrinsics[0, 0]))):.1f} "
             "degree field of view; "
@@ -286,6 +287,14 @@ def main(argv: list[str] | None = None) -> None:
         default="room",
         help="what the videos film: a synthetic room (default), or the real Middlebury motorcycle "
         "re-filmed by benchmarks.real_scene (both videos: other camera paths of that one scene)",
+    )
+    parser.add_argument(
+        "--forward",
+        type=float,
+        default=None,
+        metavar="SHARE",
+        help="motorcycle only: the camera sways forward and back this share of its sideways sway "
+        "(benchmarks.real_scene.hand_held_path; default: a fifth to a third of it, drawn)",
     )
     parser.add_argument(
         "--speed", type=float, default=None, help="camera pace, times the room family's (default 0.25)"
@@ -364,6 +373,10 @@ def main(argv: list[str] | None = None) -> None:
             given = ", ".join(name for name, used in rendered_only.items() if used)
             verb = "applies" if "," not in given else "apply"
             parser.error(f"{given} {verb} only to --scene room (the motorcycle video is a real photograph's)")
+    elif args.forward is not None:
+        parser.error("--forward applies only to --scene motorcycle (a room's camera walks its own path)")
+    if args.forward is not None and args.forward < 0:
+        parser.error(f"--forward must be >= 0, got {args.forward}")
     if args.speed is None:
         args.speed = 0.25
     if args.static is None:

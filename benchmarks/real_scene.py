@@ -206,7 +206,9 @@ def refilm_frame(
     return RefilmedFrame(image[0], truth.reshape(1, height, width), covered.reshape(height, width))
 
 
-def hand_held_path(seed: int, frames: int, static: int, sway: float = 0.08) -> Tensor:
+def hand_held_path(
+    seed: int, frames: int, static: int, sway: float = 0.08, forward: float | None = None
+) -> Tensor:
     """World-to-camera poses ``(frames, 4, 4)`` float64 of a hand-held camera filming the photograph.
 
     ``static`` frames at rest, then a sway of up to ``sway`` metres left and right (a
@@ -215,6 +217,10 @@ def hand_held_path(seed: int, frames: int, static: int, sway: float = 0.08) -> T
     quarter of a degree; phases and periods drawn from ``seed``. The world is the
     photograph's camera frame (x right, y down, z ahead), so no tremor or sway puts the
     camera far from where the photograph was taken.
+
+    ``forward``, if given, sets the forward-and-back amplitude to that share of the
+    left-and-right one (1: as far forward as sideways); every other draw of the path is
+    that of the same ``seed`` without it, so the two paths differ in that amplitude alone.
     """
     generator = torch.Generator().manual_seed(seed)
 
@@ -222,6 +228,8 @@ def hand_held_path(seed: int, frames: int, static: int, sway: float = 0.08) -> T
         return low + (high - low) * float(torch.rand((), generator=generator, dtype=torch.float64))
 
     amplitude = (sway * draw(0.7, 1.0), sway * draw(0.2, 0.35), sway * draw(0.2, 0.35))
+    if forward is not None:
+        amplitude = (*amplitude[:2], forward * amplitude[0])
     waves, turns = [], []
     for axis, a in enumerate(amplitude):
         frequency = 1.0 / draw(100.0, 160.0)
@@ -254,8 +262,9 @@ def refilmed_video(
     noise: float = NOISE,
     sway: float = 0.08,
     scene: RealScene | None = None,
+    forward: float | None = None,
 ) -> SyntheticSequence:
-    """The motorcycle filmed along :func:`hand_held_path` (``seed``): noisy frames and their depth.
+    """The motorcycle filmed along :func:`hand_held_path` (``seed``, ``sway``, ``forward``): frames and depth.
 
     Returned as a :class:`~depthnormal.synthetic.SyntheticSequence` so that the frames
     study's exporters and metrics read it as they read a rendered room: ``depth`` is 0
@@ -266,7 +275,7 @@ def refilmed_video(
     scene = motorcycle_scene() if scene is None else scene
     K = video_intrinsics(scene, size)
     points = surface(scene)
-    poses = hand_held_path(seed, frames, static, sway)
+    poses = hand_held_path(seed, frames, static, sway, forward)
     # One rendering per pose: the frames at rest share the first.
     rendered = [refilm_frame(points, pose, K, size) for pose in poses[min(static, frames - 1) :]]
     views = [rendered[max(0, k - static)] for k in range(frames)]
