@@ -136,15 +136,20 @@ def fitted_photometric(batch: dict[str, Tensor], depth: Tensor, steps: int = 300
     return lowest
 
 
-def candidate_depths(depth: Tensor, fixation: float) -> dict[str, Tensor]:
-    """The true, flat and mirrored (about inverse depth ``1 / fixation``) depths of the module notes.
+def mirrored_depth(depth: Tensor, fixation: Tensor | float) -> Tensor:
+    """``1 / (2 / fixation - 1 / depth)``: ``depth`` with its inverse reflected about ``1 / fixation``.
 
-    The mirrored depth is clamped to at least a tenth of the nearest true depth, where the
-    reflection would put a point behind the camera (true depth beyond ``2 fixation``).
+    ``fixation`` is a number or broadcasts against ``depth``. The inverse depth is clamped
+    to at least a tenth of the smallest, where the reflection would put a point behind the
+    camera (depth beyond ``2 fixation``).
     """
+    return 1.0 / (2.0 / fixation - 1.0 / depth).clamp_min(0.1 / float(depth.max()))
+
+
+def candidate_depths(depth: Tensor, fixation: float) -> dict[str, Tensor]:
+    """The true, flat and mirrored (:func:`mirrored_depth` about ``fixation``) depths of the module notes."""
     flat = depth.flatten(1).median(dim=1).values.view(-1, 1, 1, 1).expand_as(depth).contiguous()
-    mirrored_inverse = (2.0 / fixation - 1.0 / depth).clamp_min(0.1 / float(depth.max()))
-    return {"true": depth, "flat": flat, "mirrored": 1.0 / mirrored_inverse}
+    return {"true": depth, "flat": flat, "mirrored": mirrored_depth(depth, fixation)}
 
 
 def ambiguity_rows(

@@ -294,7 +294,7 @@ def main(argv: list[str] | None = None) -> None:
         default=None,
         metavar="SHARE",
         help="motorcycle only: the camera sways forward and back this share of its sideways sway "
-        "(benchmarks.real_scene.hand_held_path; default: a fifth to a third of it, drawn)",
+        "(benchmarks.real_scene.hand_held_path; default: drawn, 0.2 to 0.5 of it)",
     )
     parser.add_argument(
         "--speed", type=float, default=None, help="camera pace, times the room family's (default 0.25)"

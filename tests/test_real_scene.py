@@ -160,6 +160,32 @@ def test_the_hand_held_path_rests_sways_and_keeps_the_scene_in_view() -> None:
     assert not torch.allclose(hand_held_path(4, 50, 5), hand_held_path(3, 50, 5))
 
 
+def _centres(poses: torch.Tensor) -> torch.Tensor:
+    return -(poses[:, :3, :3].transpose(1, 2) @ poses[:, :3, 3:])[..., 0]
+
+
+def test_the_forward_share_changes_the_forward_sway_alone() -> None:
+    default = hand_held_path(3, frames=400, static=0)
+    still = hand_held_path(3, frames=400, static=0, forward=0.0)
+    dolly = hand_held_path(3, frames=400, static=0, forward=1.0)
+    for path in (still, dolly):  # the turns and the sideways and vertical sway are the default's
+        assert torch.allclose(path[:, :3, :3], default[:, :3, :3], atol=1e-12)
+        assert torch.allclose(_centres(path)[:, :2], _centres(default)[:, :2], atol=1e-12)
+    assert float(_centres(still)[:, 2].abs().max()) < 1e-12
+    assert float(_centres(default)[:, 2].abs().max()) < 0.35 * 0.08 + 1e-12  # drawn: a third of the sway
+    # 400 frames hold more than two periods of each wave (100 to 160 frames): both reach their amplitude.
+    ratio = float(_centres(dolly)[:, 2].abs().max() / _centres(dolly)[:, 0].abs().max())
+    assert ratio == pytest.approx(1.0, abs=0.01)
+
+
+def test_the_forward_share_is_the_motorcycles_alone(capsys) -> None:
+    for options in (["--forward", "1"], ["--scene", "motorcycle", "--forward", "-0.5"]):
+        with pytest.raises(SystemExit) as stop:
+            frames_study.main(["--steps", "1", *options])
+        assert stop.value.code == 2
+        assert "--forward" in capsys.readouterr().err
+
+
 def test_a_refilmed_video_is_consistent_with_its_depth_and_poses() -> None:
     pytest.importorskip("skimage")
     video = refilmed_video(1, frames=40, static=4, size=(96, 128), noise=0.0, sway=0.2)
