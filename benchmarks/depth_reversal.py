@@ -85,15 +85,26 @@ def reversal_check(
 def reversal_rows(
     runs: Sequence[Path], video: SyntheticSequence, start: int, stride: int, count: int, steps: int
 ) -> list[list[str]]:
-    """Rows ``[run, own loss, reversed loss, lower, Abs Rel, rho, reversed: Abs Rel, rho]``."""
+    """Rows ``[run, own loss, reversed loss, lower, Abs Rel, rho, reversed: Abs Rel, rho]``.
+
+    The first row is the video's true depth (over its mean, with the true poses over the
+    mean depth): the loss a run could reach, and how much its reversal costs.
+    """
     targets = spaced_targets(video, stride, start, count)
     batch = snippets(video, stride, targets)
     size = tuple(batch["target"].shape[-2:])
     # Score only pixels whose whole area-resized footprint has a measured depth.
     valid = F.interpolate((video.depth[targets] > 0).double(), size=size, mode="area") > 0.999
+    # The floor: the true depth at the scale the runs see, with the true poses.
+    mean = batch["depth"].mean(dim=(-2, -1), keepdim=True)
+    true_poses = batch["poses"].clone()
+    true_poses[..., :3, 3] /= mean.view(-1, 1, 1)
     rows = []
-    for checkpoint in runs:
-        depth, poses = run_depth_and_poses(checkpoint, batch)
+    for name, checkpoint in [("true depth", None), *((c.parent.name, c) for c in runs)]:
+        if checkpoint is None:
+            depth, poses = batch["depth"] / mean, true_poses
+        else:
+            depth, poses = run_depth_and_poses(checkpoint, batch)
         check = reversal_check(depth, poses, batch, steps)
         scores = []
         for d in (depth, check["reversed_depth"]):
@@ -101,7 +112,7 @@ def reversal_rows(
             scores += [f"{abs_rel:.3f}", f"{float(depth_order(d, batch['depth'], valid=valid)):+.2f}"]
         own, reversal = float(check["own"]), float(check["reversed"])
         lower = "own" if own <= reversal else "reversed"
-        rows.append([checkpoint.parent.name, f"{own:.4f}", f"{reversal:.4f}", lower, *scores])
+        rows.append([name, f"{own:.4f}", f"{reversal:.4f}", lower, *scores])
     return rows
 
 

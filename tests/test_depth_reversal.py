@@ -48,7 +48,10 @@ def test_the_rows_score_a_saved_run_and_its_reversal(tmp_path: Path) -> None:
         },
     )
     video = hand_held_video(1, frames=24, speed=1.0, static=0, size=(48, 64))
-    [row] = depth_reversal.reversal_rows([checkpoint], video, start=0, stride=4, count=2, steps=3)
+    truth, row = depth_reversal.reversal_rows([checkpoint], video, start=0, stride=4, count=2, steps=3)
+    assert truth[0] == "true depth"
+    assert (truth[4], truth[5]) == ("0.000", "+1.00")  # the truth, median-scaled, against itself
+    assert float(truth[7]) < -0.9
     name, own, reversal, lower, _, rho, _, reversed_rho = row
     assert name == "tiny"
     assert lower == ("own" if float(own) <= float(reversal) else "reversed")
