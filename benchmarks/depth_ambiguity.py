@@ -27,6 +27,8 @@ Usage::
 
     python -m benchmarks.depth_ambiguity                 # motorcycle and room, strides 8 and 16
     python -m benchmarks.depth_ambiguity --dynamics 150  # and 150 steps of training on each
+    python -m benchmarks.depth_ambiguity --videos motorcycle --forward 1   # swaying forward too
+    python -m benchmarks.depth_ambiguity --videos motorcycle --size 192 256  # a finer image
 """
 
 from __future__ import annotations
@@ -153,13 +155,17 @@ def candidate_depths(depth: Tensor, fixation: float) -> dict[str, Tensor]:
 
 
 def ambiguity_rows(
-    videos: dict[str, tuple[SyntheticSequence, int, float]], strides: Sequence[int], count: int, steps: int
+    videos: dict[str, tuple[SyntheticSequence, int, float]],
+    strides: Sequence[int],
+    count: int,
+    steps: int,
+    size: tuple[int, int] = TRAIN_SIZE,
 ) -> list[list[str]]:
     """Rows ``[video, stride, true pose: true, flat | fitted: true, flat, mirrored]`` of the table."""
     rows = []
     for name, (video, start, fixation) in videos.items():
         for stride in strides:
-            batch = snippets(video, stride, spaced_targets(video, stride, start, count))
+            batch = snippets(video, stride, spaced_targets(video, stride, start, count), size)
             depths = candidate_depths(batch["depth"], fixation)
             with torch.no_grad():
                 fixed = [float(photometric(batch, depths[k])) for k in ("true", "flat")]
@@ -225,22 +231,40 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--snippets", type=int, default=12, help="snippets scored per video and stride")
     parser.add_argument("--steps", type=int, default=300, help="Adam steps of each pose fit")
     parser.add_argument("--dynamics", type=int, default=0, metavar="STEPS", help="also train this many steps")
-    args = parser.parse_args(argv)
-    static = 40
-    room = hand_held_video(args.seed, 120, 0.25, static)
-    motorcycle = refilmed_video(args.seed, 120, static)
-    # The room camera keeps no point in view: mirror it about its median depth.
-    room_fixation = float(room.depth[static:].median())
-    videos = {"motorcycle": (motorcycle, static, LOOK_AT), "room": (room, static, room_fixation)}
-    print(
-        f"{machine()}; seed {args.seed}; {args.snippets} snippets a row at {TRAIN_SIZE[0]}x{TRAIN_SIZE[1]}\n"
+    parser.add_argument("--videos", nargs="+", choices=("motorcycle", "room"), default=["motorcycle", "room"])
+    parser.add_argument(
+        "--forward",
+        type=float,
+        default=None,
+        metavar="SHARE",
+        help="the motorcycle's forward sway, a share of its sideways one (benchmarks.real_scene)",
     )
+    parser.add_argument(
+        "--size",
+        type=int,
+        nargs=2,
+        default=list(TRAIN_SIZE),
+        metavar=("HEIGHT", "WIDTH"),
+        help="size the snippets are scored (and trained) at (default: %(default)s)",
+    )
+    args = parser.parse_args(argv)
+    size = (args.size[0], args.size[1])
+    static = 40
+    videos = {}
+    if "motorcycle" in args.videos:
+        videos["motorcycle"] = (refilmed_video(args.seed, 120, static, forward=args.forward), static, LOOK_AT)
+    if "room" in args.videos:
+        room = hand_held_video(args.seed, 120, 0.25, static)
+        # The room camera keeps no point in view: mirror it about its median depth.
+        videos["room"] = (room, static, float(room.depth[static:].median()))
+    forward = "" if args.forward is None else f"; motorcycle forward sway {args.forward:g} x sideways"
+    print(f"{machine()}; seed {args.seed}; {args.snippets} snippets a row at {size[0]}x{size[1]}{forward}\n")
     header = ["video", "stride", "true pose: true", "flat", "fitted pose: true", "flat", "mirrored"]
-    print(markdown_table(header, ambiguity_rows(videos, args.strides, args.snippets, args.steps)))
+    print(markdown_table(header, ambiguity_rows(videos, args.strides, args.snippets, args.steps, size)))
     if args.dynamics:
         header = ["step", "disparity mean", "its CV", "at the bound", "translation / depth", "true"]
         for name, (video, start, _) in videos.items():
-            rows = dynamics(video, start, args.dynamics, max(1, args.dynamics // 10))
+            rows = dynamics(video, start, args.dynamics, max(1, args.dynamics // 10), size=size)
             print(f"\n**{name}**, stage 1 on the video alone\n\n{markdown_table(header, rows)}")
 
 

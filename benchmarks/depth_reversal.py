@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -64,13 +65,17 @@ def run_depth_and_poses(checkpoint: Path, batch: dict[str, Tensor]) -> tuple[Ten
     return depth, pose_vec_to_matrix(pose_vec.double(), "euler")
 
 
-def reversal_check(
-    depth: Tensor, poses: Tensor, batch: dict[str, Tensor], steps: int = 150
-) -> dict[str, Tensor | float]:
-    """The fitted photometric term of ``depth`` and of its reversal (see the module notes).
+@dataclass(frozen=True)
+class ReversalCheck:
+    """The fitted photometric terms of a depth (``own``) and of its reversal (``reversed``)."""
 
-    Returns ``own`` and ``reversed`` (the losses) and ``reversed_depth``.
-    """
+    own: float
+    reversed: float
+    reversed_depth: Tensor
+
+
+def reversal_check(depth: Tensor, poses: Tensor, batch: dict[str, Tensor], steps: int = 150) -> ReversalCheck:
+    """The fitted photometric term of ``depth`` and of its reversal, from ``poses`` (see the module notes)."""
     fixation = 1.0 / (1.0 / depth).flatten(1).median(dim=1).values.view(-1, 1, 1, 1)
     reversed_depth = mirrored_depth(depth, fixation)
     back = poses.clone()
@@ -79,7 +84,7 @@ def reversal_check(
     reversal = min(
         fitted_photometric({**batch, "poses": start}, reversed_depth, steps) for start in (back, poses)
     )
-    return {"own": own, "reversed": reversal, "reversed_depth": reversed_depth}
+    return ReversalCheck(own, reversal, reversed_depth)
 
 
 def reversal_rows(
@@ -107,12 +112,11 @@ def reversal_rows(
             depth, poses = run_depth_and_poses(checkpoint, batch)
         check = reversal_check(depth, poses, batch, steps)
         scores = []
-        for d in (depth, check["reversed_depth"]):
+        for d in (depth, check.reversed_depth):
             abs_rel = float(depth_metrics(d, batch["depth"], valid=valid)["abs_rel"])
             scores += [f"{abs_rel:.3f}", f"{float(depth_order(d, batch['depth'], valid=valid)):+.2f}"]
-        own, reversal = float(check["own"]), float(check["reversed"])
-        lower = "own" if own <= reversal else "reversed"
-        rows.append([name, f"{own:.4f}", f"{reversal:.4f}", lower, *scores])
+        lower = "own" if check.own <= check.reversed else "reversed"
+        rows.append([name, f"{check.own:.4f}", f"{check.reversed:.4f}", lower, *scores])
     return rows
 
 

@@ -31,8 +31,8 @@ def test_on_a_room_the_true_depth_explains_the_frames_better_than_its_reversal()
     poses = batch["poses"].clone()
     poses[..., :3, 3] /= batch["depth"].mean(dim=(-2, -1)).view(-1, 1, 1)  # the normalized depth's scale
     check = depth_reversal.reversal_check(depth, poses, batch, steps=40)
-    assert float(check["own"]) < 0.97 * float(check["reversed"])
-    assert float(depth_order(check["reversed_depth"], depth)) < -0.9
+    assert check.own < 0.97 * check.reversed
+    assert float(depth_order(check.reversed_depth, depth)) < -0.9
 
 
 def test_the_rows_score_a_saved_run_and_its_reversal(tmp_path: Path) -> None:
