@@ -46,23 +46,18 @@ from benchmarks.hand_held import TRAIN_SIZE, hand_held_video
 from benchmarks.harness import machine, markdown_table
 from benchmarks.real_scene import LOOK_AT, refilmed_video
 from depthnormal.geometry import scale_intrinsics
-from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.inpaint import fill_invalid_depth
-from depthnormal.losses.objective import DepthNormalLoss, ObjectiveConfig
+from depthnormal.losses.objective import DepthNormalLoss
 from depthnormal.sfm import QUICK, build_models
+from depthnormal.sfm.reversal import REVERSAL_PHOTOMETRIC, refitted_photometric, reverse_depth
 from depthnormal.sfm.step import training_step
 from depthnormal.synthetic import SyntheticSequence
-
-#: The photometric term scored: SSIM share 0.85 + L1, one scale, every pixel the warp fills.
-_PHOTOMETRIC = ObjectiveConfig(
-    depth_normal=False, smoothness_weight=0.0, ssim_weight=0.85, explainability_weight=0.0
-)
 
 
 @functools.cache
 def _photometric_objective() -> DepthNormalLoss:
-    """The objective of :data:`_PHOTOMETRIC`, built once (a pose fit evaluates it every step)."""
-    return DepthNormalLoss(_PHOTOMETRIC)
+    """The objective of :data:`~depthnormal.sfm.reversal.REVERSAL_PHOTOMETRIC`, built once."""
+    return DepthNormalLoss(REVERSAL_PHOTOMETRIC)
 
 
 def spaced_targets(video: SyntheticSequence, stride: int, start: int, count: int) -> list[int]:
@@ -121,37 +116,18 @@ def photometric(batch: dict[str, Tensor], depth: Tensor, poses: Tensor | None = 
 def fitted_photometric(batch: dict[str, Tensor], depth: Tensor, steps: int = 300, lr: float = 2e-3) -> float:
     """The lowest photometric term of ``depth`` that fitting a pose correction to every source finds.
 
-    Adam on a 6-vector (Euler angles, translation) per source, composed with the true
-    pose; the lowest term over its steps, the true poses' included.
+    :func:`~depthnormal.sfm.reversal.refitted_photometric` from the batch's poses (the
+    true ones, unless the batch was given others).
     """
-    b, s = batch["poses"].shape[:2]
-    correction = torch.zeros(b * s, 6, dtype=torch.float64, requires_grad=True)
-    optimizer = torch.optim.Adam([correction], lr=lr)
-    lowest = float("inf")
-    for _ in range(steps + 1):
-        poses = pose_vec_to_matrix(correction, "euler").reshape(b, s, 4, 4) @ batch["poses"]
-        loss = photometric(batch, depth, poses)
-        lowest = min(lowest, float(loss.detach()))
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-    return lowest
-
-
-def mirrored_depth(depth: Tensor, fixation: Tensor | float) -> Tensor:
-    """``1 / (2 / fixation - 1 / depth)``: ``depth`` with its inverse reflected about ``1 / fixation``.
-
-    ``fixation`` is a number or broadcasts against ``depth``. The inverse depth is clamped
-    to at least a tenth of the smallest, where the reflection would put a point behind the
-    camera (depth beyond ``2 fixation``).
-    """
-    return 1.0 / (2.0 / fixation - 1.0 / depth).clamp_min(0.1 / float(depth.max()))
+    return refitted_photometric(
+        batch["target"], batch["sources"], batch["intrinsics"], depth, batch["poses"], steps=steps, lr=lr
+    )
 
 
 def candidate_depths(depth: Tensor, fixation: float) -> dict[str, Tensor]:
-    """The true, flat and mirrored (:func:`mirrored_depth` about ``fixation``) depths of the module notes."""
+    """The true, flat and mirrored depths (:func:`~depthnormal.sfm.reversal.reverse_depth`, ``fixation``)."""
     flat = depth.flatten(1).median(dim=1).values.view(-1, 1, 1, 1).expand_as(depth).contiguous()
-    return {"true": depth, "flat": flat, "mirrored": mirrored_depth(depth, fixation)}
+    return {"true": depth, "flat": flat, "mirrored": reverse_depth(depth, fixation)}
 
 
 def ambiguity_rows(

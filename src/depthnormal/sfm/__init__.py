@@ -8,7 +8,8 @@
 * :mod:`depthnormal.sfm.data` -- KITTI in SfMLearner's prepared format, the Eigen test split,
   and the data sets of a run;
 * :data:`ABLATIONS`, :func:`summarize_ablations` -- the paper's Table 1 rows and the summary
-  of repeated runs; :func:`photometric_contrast` -- how well the loss can see depth.
+  of repeated runs; :func:`photometric_contrast` -- how well the loss can see depth;
+  :mod:`depthnormal.sfm.reversal` -- whether a run's depth or its reversal explains its frames better.
 
 The ``depthnormal`` command (:mod:`depthnormal.sfm.cli`) runs the same pipeline.
 
