@@ -3,8 +3,8 @@
 Slow hand-held footage through a narrow lens barely tells a depth from its reversal
 (near and far swapped, :mod:`depthnormal.sfm.reversal`), and a run can learn either.
 This asks the frames: it reads the run's configuration (its frames folder,
-intrinsics, lens and training size), takes ``--snippets`` snippets at ``--stride``
-spread over the video, and prints the photometric term of the run's depth and of its
+intrinsics, lens and training size), drops the frames at rest, takes ``--snippets``
+snippets at ``--stride`` spread over the rest, and prints the photometric term of the run's depth and of its
 reversal, each with the poses refitted. No ground truth is needed.
 
     depthnormal train --data frames --data-dir my_video/frames --intrinsics 200,200,128,96 \\
@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 from torch.utils.data import default_collate
 
-from depthnormal.sfm.data.frames import FrameFolder
+from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder
 from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
 from depthnormal.sfm.step import build_models
@@ -41,6 +41,7 @@ def check_run(checkpoint: Path, stride: int = 16, snippets: int = 8, steps: int 
         size=(config.height, config.width),
         sequence_length=config.sequence_length,
         strides=stride,
+        static_threshold=STATIC_THRESHOLD,  # frames at rest tell no depth from another
     )
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
     batch = default_collate([frames[int(i)] for i in picks])
