@@ -21,7 +21,8 @@ from pathlib import Path
 import torch
 from torch.utils.data import default_collate
 
-from depthnormal.sfm.data.frames import STATIC_THRESHOLD, FrameFolder
+from depthnormal.sfm.data.build import run_frame_folder
+from depthnormal.sfm.data.frames import STATIC_THRESHOLD
 from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
 from depthnormal.sfm.step import build_models
@@ -31,18 +32,10 @@ def check_run(checkpoint: Path, stride: int = 16, snippets: int = 8, steps: int 
     """The reversal check of ``checkpoint``'s run on ``snippets`` snippets of its frames at ``stride``."""
     run = read_run_checkpoint(checkpoint, resume=False, pose=True)
     config = run.config
-    if config.data != "frames" or config.data_dir is None:
-        raise ValueError(f"{checkpoint}: the run trained on --data {config.data}, not on a frames folder")
-    frames = FrameFolder(
-        config.data_dir,
-        config.intrinsics,
-        calibration=config.calibration,
-        distortion=config.distortion,
-        size=(config.height, config.width),
-        sequence_length=config.sequence_length,
-        strides=stride,
-        static_threshold=STATIC_THRESHOLD,  # frames at rest tell no depth from another
-    )
+    try:  # frames at rest tell no depth from another
+        frames = run_frame_folder(config, strides=stride, static_threshold=STATIC_THRESHOLD)
+    except ValueError as error:
+        raise ValueError(f"{checkpoint}: {error}") from None
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
     batch = default_collate([frames[int(i)] for i in picks])
     disp_net, pose_net = build_models(config)

@@ -2,13 +2,51 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 from torch.utils.data import Dataset
 
 from depthnormal.sfm.config import TrainConfig
+from depthnormal.sfm.data.frames import FrameFolder
 from depthnormal.sfm.data.prepared import KittiPrepared, KittiPreparedEvaluation, _NoItemsError
 from depthnormal.sfm.data.prior import with_synthetic_prior
+
+
+def run_frame_folder(
+    config: TrainConfig,
+    *,
+    strides: int | Sequence[int] | None = None,
+    static_threshold: float | Literal["run"] | None = "run",
+) -> FrameFolder:
+    """The :class:`~depthnormal.sfm.data.frames.FrameFolder` a ``data="frames"`` run trains on.
+
+    Its ``data_dir`` at the run's size, with its intrinsics (or calibration), lens and
+    snippet length; ``strides`` and ``static_threshold`` are the run's unless given
+    (``static_threshold=None``: keep every frame).
+
+    Raises:
+        ValueError: if the run did not train on a frames folder.
+
+    Example:
+        >>> run_frame_folder(TrainConfig())
+        Traceback (most recent call last):
+        ...
+        ValueError: the run trained on --data synthetic, not on a frames folder
+    """
+    if config.data != "frames" or config.data_dir is None:
+        raise ValueError(f"the run trained on --data {config.data}, not on a frames folder")
+    return FrameFolder(
+        config.data_dir,
+        config.intrinsics,
+        calibration=config.calibration,
+        distortion=config.distortion,
+        size=(config.height, config.width),
+        sequence_length=config.sequence_length,
+        strides=config.snippet_strides if strides is None else strides,
+        static_threshold=config.static_threshold if static_threshold == "run" else static_threshold,
+    )
 
 
 def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
@@ -38,7 +76,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
     if config.data == "synthetic":
         from depthnormal.synthetic import SyntheticEvaluation, SyntheticSnippets
 
-        train_set = SyntheticSnippets(
+        train_set: Dataset = SyntheticSnippets(
             config.train_sequences,
             config.frames_per_sequence,
             config.sequence_length,
@@ -61,18 +99,7 @@ def build_datasets(config: TrainConfig) -> tuple[Dataset, Dataset | None]:
         return train_set, val_set
     assert config.data_dir is not None
     if config.data == "frames":
-        from depthnormal.sfm.data.frames import FrameFolder
-
-        frames = FrameFolder(
-            config.data_dir,
-            config.intrinsics,
-            calibration=config.calibration,
-            distortion=config.distortion,
-            size=(config.height, config.width),
-            sequence_length=config.sequence_length,
-            strides=config.snippet_strides,
-            static_threshold=config.static_threshold,
-        )
+        frames = run_frame_folder(config)
         if config.prior_sequences == 0:
             return frames, None
         prior = with_synthetic_prior(
