@@ -16,6 +16,7 @@ Usage::
 
     python -m benchmarks.frames_study --scene motorcycle --out runs/m0 --seed 0 --variants "$R"
     python -m benchmarks.depth_reversal runs/m0 --seed 0
+    python -m benchmarks.depth_reversal runs/m0 --seed 0 --whole-videos   # and on every frame
 """
 
 from __future__ import annotations
@@ -23,16 +24,23 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
+import torch
 import torch.nn.functional as F
-from torch import Tensor
+from torch import Tensor, nn
+from torch.utils.data import Dataset
 
 from benchmarks.depth_ambiguity import snippets, spaced_targets
+from benchmarks.hand_held import TRAIN_SIZE
 from benchmarks.harness import machine, markdown_table
 from benchmarks.real_scene import refilmed_video
 from depthnormal.metrics import depth_metrics, depth_order
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.sfm.evaluate import Predictor, evaluate_predictor
+from depthnormal.sfm.predict import predict_depth
 from depthnormal.sfm.restore import read_run_checkpoint
-from depthnormal.sfm.reversal import ReversalCheck, check_reversal, check_run_reversal
+from depthnormal.sfm.reversal import ReversalCheck, check_reversal, check_run_reversal, reverse_depth
 from depthnormal.sfm.step import build_models
 from depthnormal.synthetic import SyntheticSequence
 
@@ -85,6 +93,41 @@ def reversal_rows(
     return rows
 
 
+def _predictors(disp_net: nn.Module, size: tuple[int, int]) -> tuple[Predictor, Predictor]:
+    """The network's depth of a batch of images, and its reversal (per image)."""
+
+    def own(images: Tensor, _: object) -> Tensor:
+        return torch.stack([predict_depth(disp_net, image, size) for image in images])
+
+    def reversal(images: Tensor, batch: object) -> Tensor:
+        return reverse_depth(own(images, batch))
+
+    return own, reversal
+
+
+def whole_video_rows(checkpoints: Sequence[Path], size: tuple[int, int]) -> list[list[str]]:
+    """Rows ``[run, video, Abs Rel, rho, reversed: Abs Rel, rho]`` over every frame of a study's videos.
+
+    The videos are the frames folders the study wrote beside its ``runs`` folder
+    (``train_video``, ``test_video``), scored as the study scores them
+    (:func:`~depthnormal.sfm.evaluate.evaluate_predictor`), the reversal taken per image
+    about its median inverse depth.
+    """
+    rows = []
+    for checkpoint in checkpoints:
+        out = checkpoint.parents[2]  # OUT/runs/<variant>/checkpoint.pt
+        predictors = _predictors(read_run_checkpoint(checkpoint, resume=False).depth_network(), size)
+        for video in ("train_video", "test_video"):
+            evaluation = FrameFolderEvaluation(out / video / "frames", out / video / "depth")
+            items = cast(Dataset, [evaluation[i] for i in range(len(evaluation))])
+            cells = [checkpoint.parent.name, video]
+            for predict in predictors:
+                metrics = evaluate_predictor(predict, items)
+                cells += [f"{metrics['abs_rel']:.4f}", f"{metrics['depth_order']:+.2f}"]
+            rows.append(cells)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -97,6 +140,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stride", type=int, default=16, help="stride of the scored snippets")
     parser.add_argument("--snippets", type=int, default=8, help="snippets scored")
     parser.add_argument("--steps", type=int, default=150, help="Adam steps of each pose fit")
+    parser.add_argument(
+        "--whole-videos",
+        action="store_true",
+        help="also score both depths on every frame of the study's training and held-out videos",
+    )
     args = parser.parse_args(argv)
     static = args.frames // 3 if args.static is None else args.static
     runs = sorted(p for out in args.out for p in (out / "runs").glob("*/checkpoint.pt"))
@@ -107,6 +155,10 @@ def main(argv: list[str] | None = None) -> None:
     header = ["run", "own loss", "reversed loss", "lower", "Abs Rel", "ρ", "reversed: Abs Rel", "ρ"]
     rows = reversal_rows(runs, video, static, args.stride, args.snippets, args.steps)
     print(markdown_table(header, rows))
+    if args.whole_videos:
+        header = ["run", "video", "Abs Rel", "ρ", "reversed: Abs Rel", "ρ"]
+        rows = whole_video_rows(runs, TRAIN_SIZE)
+        print(f"\nevery frame of the videos\n\n{markdown_table(header, rows)}")
 
 
 if __name__ == "__main__":

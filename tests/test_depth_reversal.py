@@ -11,7 +11,11 @@ from benchmarks import depth_ambiguity, depth_reversal
 from benchmarks.hand_held import hand_held_video
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.sfm import TrainConfig, save_checkpoint
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.sfm.evaluate import evaluate_dataset
 from depthnormal.sfm.step import build_models
+from depthnormal.synthetic import render_sequence
+from depthnormal.synthetic.export import write_frames
 
 
 def test_the_rows_score_the_truth_and_a_saved_run_and_its_reversal(tmp_path: Path) -> None:
@@ -44,3 +48,20 @@ def test_the_rows_score_the_truth_and_a_saved_run_and_its_reversal(tmp_path: Pat
         pose_vec, _ = pose_net.eval()(batch["target"].float(), batch["sources"].float())
     poses = pose_vec_to_matrix(pose_vec.double(), "euler")
     assert check.own <= float(depth_ambiguity.photometric(batch, depth, poses)) + 1e-9
+
+
+def test_the_whole_video_rows_score_every_frame_as_the_study_does(tmp_path: Path) -> None:
+    config = TrainConfig(net_width=0.125)
+    disp_net, _ = build_models(config)
+    state = {"step": 0, "config": config.to_dict(), "disp_net": disp_net.state_dict()}
+    checkpoint = save_checkpoint(tmp_path / "runs" / "tiny" / "checkpoint.pt", state)
+    for name, seed in (("train_video", 1), ("test_video", 2)):
+        write_frames(tmp_path / name, render_sequence("room", seed, 4, height=32, width=48), depth_png=False)
+    rows = depth_reversal.whole_video_rows([checkpoint], (24, 32))
+    assert [row[:2] for row in rows] == [["tiny", "train_video"], ["tiny", "test_video"]]
+    for row, name in zip(rows, ("train_video", "test_video"), strict=True):
+        evaluation = FrameFolderEvaluation(tmp_path / name / "frames", tmp_path / name / "depth")
+        items = [evaluation[i] for i in range(len(evaluation))]
+        expected = evaluate_dataset(disp_net.eval(), items, input_size=(24, 32))
+        assert row[2] == f"{expected['abs_rel']:.4f}"
+        assert float(row[5]) == pytest.approx(-float(row[3]), abs=0.011)  # the reversal flips the order
