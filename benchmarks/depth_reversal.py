@@ -41,24 +41,21 @@ from depthnormal.sfm.evaluate import Predictor, evaluate_predictor
 from depthnormal.sfm.predict import predict_depth
 from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.sfm.reversal import ReversalCheck, check_reversal, check_run_reversal, reverse_depth
-from depthnormal.sfm.step import build_models
 from depthnormal.synthetic import SyntheticSequence
 
 
-def run_depth_and_poses(
+def run_reversal_check(
     checkpoint: Path, batch: dict[str, Tensor], steps: int
 ) -> tuple[Tensor, ReversalCheck]:
-    """A run's depth of the batch's targets, over its per-image mean, and its reversal check.
-
-    :func:`~depthnormal.sfm.reversal.check_run_reversal` with the networks of ``checkpoint``.
-    """
+    """:func:`~depthnormal.sfm.reversal.check_run_reversal` of the networks of ``checkpoint`` on ``batch``."""
     run = read_run_checkpoint(checkpoint, resume=False, pose=True)
-    disp_net, pose_net = build_models(run.config)
-    disp_net.load_state_dict(run.disp_net)
-    assert run.pose_net is not None  # read with pose=True
-    pose_net.load_state_dict(run.pose_net)
     return check_run_reversal(
-        disp_net, pose_net, batch["target"], batch["sources"], batch["intrinsics"], steps=steps
+        run.depth_network(),
+        run.pose_network(),
+        batch["target"],
+        batch["sources"],
+        batch["intrinsics"],
+        steps=steps,
     )
 
 
@@ -83,7 +80,7 @@ def reversal_rows(
                 batch["target"], batch["sources"], batch["intrinsics"], depth, true_poses, steps=steps
             )
         else:
-            depth, check = run_depth_and_poses(checkpoint, batch, steps)
+            depth, check = run_reversal_check(checkpoint, batch, steps)
         scores = []
         for d in (depth, check.reversed_depth):
             abs_rel = float(depth_metrics(d, batch["depth"], valid=valid)["abs_rel"])

@@ -25,7 +25,6 @@ from depthnormal.sfm.data.build import run_frame_folder
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD
 from depthnormal.sfm.restore import read_run_checkpoint
 from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
-from depthnormal.sfm.step import build_models
 
 
 def check_run(checkpoint: Path, stride: int = 16, snippets: int = 8, steps: int = 150) -> ReversalCheck:
@@ -38,12 +37,13 @@ def check_run(checkpoint: Path, stride: int = 16, snippets: int = 8, steps: int 
         raise ValueError(f"{checkpoint}: {error}") from None
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
     batch = default_collate([frames[int(i)] for i in picks])
-    disp_net, pose_net = build_models(config)
-    disp_net.load_state_dict(run.disp_net)
-    assert run.pose_net is not None  # read with pose=True
-    pose_net.load_state_dict(run.pose_net)
     _, check = check_run_reversal(
-        disp_net, pose_net, batch["target"], batch["sources"], batch["intrinsics"], steps=steps
+        run.depth_network(),
+        run.pose_network(),
+        batch["target"],
+        batch["sources"],
+        batch["intrinsics"],
+        steps=steps,
     )
     return check
 

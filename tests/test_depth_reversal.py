@@ -42,7 +42,7 @@ def test_the_rows_score_the_truth_and_a_saved_run_and_its_reversal(tmp_path: Pat
     assert float(reversed_rho) == pytest.approx(-float(rho), abs=0.011)
     # The refitted loss is no higher than the loss at the run's own poses.
     batch = depth_ambiguity.snippets(video, 4, depth_ambiguity.spaced_targets(video, 4, 0, 2))
-    depth, check = depth_reversal.run_depth_and_poses(checkpoint, batch, steps=3)
+    depth, check = depth_reversal.run_reversal_check(checkpoint, batch, steps=3)
     assert f"{check.own:.4f}" == own
     with torch.no_grad():
         pose_vec, _ = pose_net.eval()(batch["target"].float(), batch["sources"].float())

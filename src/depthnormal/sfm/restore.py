@@ -25,6 +25,7 @@ from depthnormal.sfm.checkpoint import load_checkpoint
 from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.models import DispNet, PoseExpNet
 from depthnormal.sfm.rng import rng_state_tuples
+from depthnormal.sfm.step import _networks
 
 _WHY = {
     "step": "the step it was written at",
@@ -70,6 +71,27 @@ class RunCheckpoint:
         """
         net = DispNet(width=self.config.net_width, head=self.config.disparity_head)
         net.load_state_dict(self.disp_net)
+        return net.eval()
+
+    def pose_network(self) -> PoseExpNet:
+        """PoseExpNet of the run's configuration with these weights, in evaluation mode.
+
+        Raises:
+            ValueError: if the checkpoint was read without the pose network's weights
+                (:func:`read_run_checkpoint` with ``pose=False`` and ``resume=False``).
+
+        Example:
+            >>> config = TrainConfig(net_width=0.125)
+            >>> weights = PoseExpNet(width=0.125).state_dict()
+            >>> run = RunCheckpoint(Path("run/checkpoint.pt"), 0, config, {}, pose_net=weights)
+            >>> net = run.pose_network()
+            >>> net.num_sources, net.training
+            (2, False)
+        """
+        if self.pose_net is None:
+            raise ValueError(f"{self.path}: read without the pose network's weights (pass pose=True)")
+        _, net = _networks(self.config)
+        net.load_state_dict(self.pose_net)
         return net.eval()
 
 

@@ -35,6 +35,11 @@ def build_models(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
         (0.125, 2, True)
     """
     torch.manual_seed(config.seed)
+    return _networks(config)
+
+
+def _networks(config: TrainConfig) -> tuple[DispNet, PoseExpNet]:
+    """The two networks of ``config``'s shape, initialized from the global generator as it stands."""
     disp = DispNet(width=config.net_width, head=config.disparity_head)
     pose = PoseExpNet(
         num_sources=config.sequence_length - 1,
