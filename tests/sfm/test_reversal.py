@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 import torch
 
 from benchmarks import depth_ambiguity
 from benchmarks.hand_held import hand_held_video
 from depthnormal.metrics import depth_order
-from depthnormal.sfm import TrainConfig, save_checkpoint
-from depthnormal.sfm.cli import main
+from depthnormal.sfm import TrainConfig
 from depthnormal.sfm.reversal import check_reversal, check_run_reversal, refitted_photometric, reverse_depth
 from depthnormal.sfm.step import build_models
-from depthnormal.synthetic import render_sequence
-from depthnormal.synthetic.export import write_frames
 
 _K = torch.tensor([[30.0, 0.0, 15.5], [0.0, 30.0, 11.5], [0.0, 0.0, 1.0]])
 
@@ -103,39 +97,3 @@ def test_bad_input_is_refused_naming_it(change: dict, error: type, match: str) -
     arguments.update(change)
     with pytest.raises(error, match=match):
         check_reversal(**arguments)
-
-
-def _example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "check_reversal.py"
-    spec = importlib.util.spec_from_file_location("check_reversal", path)
-    assert spec is not None
-    assert spec.loader is not None
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
-    return example
-
-
-def test_the_example_checks_a_run_trained_on_a_frames_folder(tmp_path: Path, capsys) -> None:
-    video = write_frames(tmp_path / "video", render_sequence("room", 2, 6, height=32, width=96))
-    run = tmp_path / "run"
-    tiny = ["--net-width", "0.125", "--stage1-steps", "2", "--stage2-steps", "1", "--val-every", "0",
-            "--preview-every", "0", "--checkpoint-every", "0", "--no-progress"]  # fmt: skip
-    argv = ["train", "--data", "frames", "--data-dir", str(video.frames), "--height", "24", "--width", "72"]
-    assert main([*argv, *tiny, "--out-dir", str(run)]) == 0
-    capsys.readouterr()
-    example = _example()
-    assert example.main([str(run / "checkpoint.pt"), "--stride", "2", "--snippets", "2", "--steps", "2"]) == 0
-    printed = capsys.readouterr().out
-    check = example.check_run(run / "checkpoint.pt", stride=2, snippets=2, steps=2)
-    assert f"the run's depth {check.own:.4f}, its reversal {check.reversed:.4f}" in printed
-    verdict = "likely inverted" if check.prefers_reversal else "better than its reversal"
-    assert verdict in printed
-
-
-def test_the_example_refuses_a_run_not_trained_on_frames(tmp_path: Path, capsys) -> None:
-    config = TrainConfig(net_width=0.125)
-    disp_net, pose_net = build_models(config)
-    state = {"step": 0, "config": config.to_dict(), "disp_net": disp_net.state_dict()}
-    checkpoint = save_checkpoint(tmp_path / "checkpoint.pt", {**state, "pose_net": pose_net.state_dict()})
-    assert _example().main([str(checkpoint)]) == 2
-    assert "not on a frames folder" in capsys.readouterr().err

@@ -31,6 +31,7 @@ from depthnormal.sfm.distributed import process_rank
 from depthnormal.sfm.evaluate_command import add_evaluate
 from depthnormal.sfm.predict import add_predict
 from depthnormal.sfm.preflight import require_pillow
+from depthnormal.sfm.reversal_command import add_check_reversal
 from depthnormal.sfm.video import add_extract_frames
 
 _RUN, _OBJECTIVE = "train_", "objective_"
@@ -293,7 +294,14 @@ def _run_prepare_kitti(args: argparse.Namespace) -> int:
 
 
 # The registrars of the subcommands above, in help order.
-_SUBCOMMANDS = (_add_train, add_evaluate, add_predict, _add_prepare_kitti, add_extract_frames)
+_SUBCOMMANDS = (
+    _add_train,
+    add_evaluate,
+    add_predict,
+    add_check_reversal,
+    _add_prepare_kitti,
+    add_extract_frames,
+)
 
 
 def _report_error(command: str, err: BaseException | str, status: int = 2) -> int:

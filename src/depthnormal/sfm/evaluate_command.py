@@ -136,6 +136,12 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-baseline", action="store_true", help="skip the constant-depth baseline row")
     p.add_argument(
+        "--reverse-depth",
+        action="store_true",
+        help="score the network's depth reversed, near and far swapped about each image's median inverse "
+        "depth (for a run that depthnormal check-reversal finds inverted)",
+    )
+    p.add_argument(
         "--batch-size", type=positive_int, default=4, metavar="N", help="images per batch (default: 4)"
     )
     p.add_argument(
@@ -198,6 +204,10 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     check_writable_folder(out, "--out")
     config = restored.config
     disp_net = restored.depth_network()
+    if args.reverse_depth:
+        from depthnormal.sfm.reversal import ReversedDepthNetwork
+
+        disp_net = ReversedDepthNetwork(disp_net)
     size = (config.height, config.width)
     options: dict[str, Any] = {
         "batch_size": args.batch_size,
@@ -206,6 +216,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     }
     info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": restored.step, "data": args.data}
     info.update(min_depth=args.min_depth, max_depth=args.max_depth)
+    if args.reverse_depth:
+        info["depth"] = "reversed about each image's median inverse depth (--reverse-depth)"
     dataset: Dataset
     if args.data == "synthetic":
         from depthnormal.synthetic import SyntheticEvaluation
@@ -251,6 +263,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
             info["baseline"] = "one constant depth, median-scaled (every constant scores the same)"
             rows["constant (median-scaled)"] = evaluate_predictor(constant_predictor(1.0), dataset, **options)
     json_path, md_path = write_results(out, rows, info)
+    if args.reverse_depth:
+        print("the model's depth reversed (--reverse-depth)")
     print(metrics_table(rows))
     print(f"wrote {json_path} and {md_path}")
     return 0

@@ -205,6 +205,12 @@ def add_predict(subparsers: argparse._SubParsersAction) -> None:
         help="write depth only (no intrinsics needed without --distortion)",
     )
     p.add_argument(
+        "--reverse-depth",
+        action="store_true",
+        help="write the network's depth reversed, near and far swapped about each frame's median inverse "
+        "depth (for a run that depthnormal check-reversal finds inverted)",
+    )
+    p.add_argument(
         "--overwrite", action="store_true", help="write into an --out folder that exists and is not empty"
     )
     p.set_defaults(run=_run_predict)
@@ -234,6 +240,10 @@ def _run_predict(args: argparse.Namespace) -> int:
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
     disp_net = restored.depth_network()
+    if args.reverse_depth:
+        from depthnormal.sfm.reversal import ReversedDepthNetwork
+
+        disp_net = ReversedDepthNetwork(disp_net)
     done = predict_frames(
         disp_net,
         (config.height, config.width),
@@ -248,6 +258,7 @@ def _run_predict(args: argparse.Namespace) -> int:
     size = f"{config.height}x{config.width}"
     print(
         f"predicted {done.frames} frames at {size} (checkpoint step {restored.step}); wrote {what} "
-        f"under {out}. Depth is relative: monocular training leaves its scale unknown"
+        f"under {out}{' (depth reversed)' if args.reverse_depth else ''}. Depth is relative: monocular "
+        "training leaves its scale unknown"
     )
     return 0

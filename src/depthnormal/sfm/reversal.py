@@ -63,7 +63,9 @@ def reverse_depth(depth: Tensor, fixation: Tensor | float | None = None) -> Tens
     Returns:
         :math:`1 / (2 / z_f - 1 / D)` ``(B, 1, H, W)``. Where the reflection would put a
         point behind the camera (depth beyond ``2 fixation``) the inverse depth is
-        clamped to a tenth of the smallest inverse depth: very far, not negative.
+        clamped to a tenth of the image's smallest inverse depth: very far, not
+        negative. Each image is reversed on its own: the result does not depend on the
+        other images of the batch.
 
     Example:
         >>> depth = torch.tensor([1.0, 2.0, 4.0]).view(1, 1, 1, 3)
@@ -74,8 +76,42 @@ def reverse_depth(depth: Tensor, fixation: Tensor | float | None = None) -> Tens
     """
     depth = check_depth(depth)
     if fixation is None:
-        fixation = 1.0 / (1.0 / depth).flatten(1).median(dim=1).values.view(-1, 1, 1, 1)
-    return 1.0 / (2.0 / fixation - 1.0 / depth).clamp_min(0.1 / float(depth.max()))
+        # The midpoint median (not torch.median's lower one): reversing twice then gives the depth back.
+        fixation = 1.0 / torch.quantile((1.0 / depth).flatten(1), 0.5, dim=1).view(-1, 1, 1, 1)
+    farthest = depth.amax(dim=(1, 2, 3), keepdim=True)
+    return 1.0 / torch.maximum(2.0 / fixation - 1.0 / depth, 0.1 / farthest)
+
+
+class ReversedDepthNetwork(nn.Module):
+    """A depth network whose depth comes out reversed (:func:`reverse_depth`, per image).
+
+    For a run whose depth :func:`check_reversal` finds inverted: it predicts what the
+    network predicts with near and far swapped, each image's inverse depth reflected
+    about its median, at every scale. It drops in wherever the network does
+    (evaluation, prediction); the relief is the network's, mirrored. The wrapped
+    network is a submodule, so ``eval()`` and ``to()`` reach it.
+
+    Args:
+        disp_net: a depth network: ``(B, 3, H, W)`` images to a list of disparities
+            ``(B, 1, h, w)``, positive (a :class:`~depthnormal.sfm.DispNet`).
+
+    Example:
+        >>> from depthnormal.sfm import DispNet
+        >>> disp_net = DispNet(width=0.125).eval()
+        >>> image = torch.rand(1, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+        >>> own = disparity_to_depth(disp_net(image)[0])
+        >>> flipped = disparity_to_depth(ReversedDepthNetwork(disp_net)(image)[0])
+        >>> torch.allclose(flipped, reverse_depth(own))
+        True
+    """
+
+    def __init__(self, disp_net: nn.Module) -> None:
+        super().__init__()
+        self.disp_net = disp_net
+
+    def forward(self, image: Tensor) -> list[Tensor]:
+        """The reversed disparities, finest scale first, as the wrapped network orders them."""
+        return [1.0 / reverse_depth(disparity_to_depth(d)) for d in self.disp_net(image)]
 
 
 def refitted_photometric(

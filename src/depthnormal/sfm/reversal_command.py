@@ -1,0 +1,170 @@
+"""The ``check-reversal`` subcommand of ``depthnormal``: is a run's depth the right way round?
+
+Slow hand-held footage through a narrow lens barely tells a depth from its reversal
+(near and far swapped; :mod:`depthnormal.sfm.reversal`), and a run can learn either.
+``depthnormal check-reversal CHECKPOINT`` asks the frames, without ground truth: it
+reads the run's frames folder (its configuration's, or ``--data-dir``) at the run's
+size, with its intrinsics and lens, drops the frames at rest, takes ``--snippets``
+snippets at ``--stride`` spread over the rest, and compares the photometric term of the
+run's depth with that of its reversal, each with the poses refitted
+(:func:`~depthnormal.sfm.reversal.check_run_reversal`). It prints both and its verdict
+and writes them to ``reversal.json``. Where the reversal wins, ``depthnormal evaluate``
+and ``depthnormal predict`` take ``--reverse-depth``
+(:class:`~depthnormal.sfm.reversal.ReversedDepthNetwork`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import torch
+from torch.utils.data import default_collate
+
+from depthnormal.sfm.argtypes import positive_int
+from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
+
+#: The name of the check's record, written beside the checkpoint unless ``--out`` says where.
+REVERSAL_FILE = "reversal.json"
+
+
+def check_run_frames(
+    checkpoint: str | os.PathLike[str],
+    *,
+    data_dir: str | os.PathLike[str] | None = None,
+    stride: int = 16,
+    snippets: int = 8,
+    steps: int = 150,
+) -> ReversalCheck:
+    """The reversal check of a run on snippets of the frames it trained on.
+
+    Args:
+        checkpoint: a ``checkpoint.pt`` of ``depthnormal train``.
+        data_dir: the frames folder, for a run whose own folder moved or that trained
+            from memory (None: the run's ``data_dir``). Read with the run's intrinsics,
+            calibration and lens, or ``calibration.txt`` beside the frames where the run
+            has none.
+        stride: frames between a snippet's frames (at least 1).
+        snippets: snippets scored, spread evenly over the frames kept (at least 1).
+        steps: Adam steps of each pose fit (at least 1).
+
+    Returns:
+        The :class:`~depthnormal.sfm.reversal.ReversalCheck`; its ``reversed_depth``
+        is that of the scored snippets' targets.
+
+    Raises:
+        FileNotFoundError: if the checkpoint does not exist.
+        ValueError: naming the checkpoint, for a run that did not train on a frames
+            folder (without ``data_dir``) or frames too few for ``stride``.
+
+    Example:
+        >>> check_run_frames("no/such/checkpoint.pt")
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: checkpoint not found: no/such/checkpoint.pt
+    """
+    from depthnormal.sfm.data.build import run_frame_folder
+    from depthnormal.sfm.data.frames import STATIC_THRESHOLD
+    from depthnormal.sfm.restore import read_run_checkpoint
+
+    for value, name in ((stride, "stride"), (snippets, "snippets"), (steps, "steps")):
+        if value < 1:
+            raise ValueError(f"{name} must be at least 1, got {value}")
+    run = read_run_checkpoint(checkpoint, resume=False, pose=True)
+    config = run.config
+    if data_dir is not None:
+        config = dataclasses.replace(config, data="frames", data_dir=str(data_dir))
+    try:  # frames at rest tell no depth from another
+        frames = run_frame_folder(config, strides=stride, static_threshold=STATIC_THRESHOLD)
+    except ValueError as error:
+        raise ValueError(f"{checkpoint}: {error}") from None
+    picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
+    batch = default_collate([frames[int(i)] for i in picks])
+    _, check = check_run_reversal(
+        run.depth_network(),
+        run.pose_network(),
+        batch["target"],
+        batch["sources"],
+        batch["intrinsics"],
+        steps=steps,
+    )
+    return check
+
+
+def add_check_reversal(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``check-reversal`` with the subparsers of ``depthnormal``."""
+    p = subparsers.add_parser(
+        "check-reversal",
+        allow_abbrev=False,
+        help="is a run's depth the right way round? (its frames, no ground truth)",
+        description=(
+            "Compare the photometric term of a frames run's depth with that of its reversal (near and "
+            "far swapped), each with the poses refitted, on snippets of the run's frames; print both and "
+            f"the verdict and write {REVERSAL_FILE}. Where the reversal wins, give --reverse-depth to "
+            "depthnormal evaluate and predict."
+        ),
+    )
+    p.add_argument(
+        "checkpoint",
+        type=Path,
+        metavar="CHECKPOINT",
+        help="a checkpoint.pt of depthnormal train --data frames",
+    )
+    p.add_argument(
+        "--data-dir",
+        type=Path,
+        metavar="DIR",
+        help="the frames folder (default: the run's); calibration.txt beside it where the run has no "
+        "intrinsics",
+    )
+    for option, default, text in (
+        ("--stride", 16, "frames between a snippet's frames"),
+        ("--snippets", 8, "snippets scored, spread over the video"),
+        ("--steps", 150, "Adam steps of each pose fit"),
+    ):
+        p.add_argument(option, type=positive_int, default=default, metavar="N", help=f"{text} ({default})")
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help=f"where {REVERSAL_FILE} goes (default: the checkpoint's folder)",
+    )
+    p.set_defaults(run=_run_check_reversal)
+
+
+def _run_check_reversal(args: argparse.Namespace) -> int:
+    from depthnormal.sfm.rundir import check_writable_folder
+
+    out: Path = args.out or args.checkpoint.parent
+    check_writable_folder(out, "--out")
+    check = check_run_frames(
+        args.checkpoint, data_dir=args.data_dir, stride=args.stride, snippets=args.snippets, steps=args.steps
+    )
+    record = {
+        "checkpoint": str(args.checkpoint),
+        "data_dir": None if args.data_dir is None else str(args.data_dir),
+        "stride": args.stride,
+        "snippets": args.snippets,
+        "steps": args.steps,
+        "own": check.own,
+        "reversed": check.reversed,
+        "prefers_reversal": check.prefers_reversal,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / REVERSAL_FILE).write_text(json.dumps(record, indent=2) + "\n")
+    print(
+        f"photometric term, poses refitted: the run's depth {check.own:.4f}, "
+        f"its reversal {check.reversed:.4f}"
+    )
+    if check.prefers_reversal:
+        print(
+            "the reversal explains the frames better: the depth is likely inverted (near and far swapped); "
+            "give --reverse-depth to depthnormal evaluate and predict"
+        )
+    else:
+        print("the depth explains the frames better than its reversal")
+    print(f"wrote {out / REVERSAL_FILE}")
+    return 0
