@@ -40,7 +40,8 @@ from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.evaluate import Predictor, evaluate_predictor
 from depthnormal.sfm.predict import predict_depth
 from depthnormal.sfm.restore import read_run_checkpoint
-from depthnormal.sfm.reversal import ReversalCheck, check_reversal, check_run_reversal, reverse_depth
+from depthnormal.sfm.reversal import ReversalCheck, check_reversal, reverse_depth
+from depthnormal.sfm.reversal_command import check_run_snippets
 from depthnormal.synthetic import SyntheticSequence
 
 
@@ -48,15 +49,7 @@ def run_reversal_check(
     checkpoint: Path, batch: dict[str, Tensor], steps: int
 ) -> tuple[Tensor, ReversalCheck]:
     """:func:`~depthnormal.sfm.reversal.check_run_reversal` of the networks of ``checkpoint`` on ``batch``."""
-    run = read_run_checkpoint(checkpoint, resume=False, pose=True)
-    return check_run_reversal(
-        run.depth_network(),
-        run.pose_network(),
-        batch["target"],
-        batch["sources"],
-        batch["intrinsics"],
-        steps=steps,
-    )
+    return check_run_snippets(read_run_checkpoint(checkpoint, resume=False, pose=True), batch, steps=steps)
 
 
 def reversal_rows(

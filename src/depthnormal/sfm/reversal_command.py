@@ -20,12 +20,17 @@ import dataclasses
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
+from torch import Tensor
 from torch.utils.data import default_collate
 
 from depthnormal.sfm.argtypes import positive_int
 from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
+
+if TYPE_CHECKING:
+    from depthnormal.sfm.restore import RunCheckpoint
 
 #: The name of the check's record, written beside the checkpoint unless ``--out`` says where.
 REVERSAL_FILE = "reversal.json"
@@ -82,8 +87,44 @@ def check_run_frames(
     except ValueError as error:
         raise ValueError(f"{checkpoint}: {error}") from None
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
-    batch = default_collate([frames[int(i)] for i in picks])
-    _, check = check_run_reversal(
+    _, check = check_run_snippets(run, default_collate([frames[int(i)] for i in picks]), steps=steps)
+    return check
+
+
+def check_run_snippets(
+    run: RunCheckpoint, batch: dict[str, Tensor], *, steps: int = 150
+) -> tuple[Tensor, ReversalCheck]:
+    """:func:`~depthnormal.sfm.reversal.check_run_reversal` of a restored run's networks on a batch.
+
+    Args:
+        run: a run read with its pose network (``read_run_checkpoint(..., pose=True)``).
+        batch: collated snippets at the run's size: ``"target"`` ``(B, 3, H, W)``,
+            ``"sources"`` ``(B, S, 3, H, W)`` and ``"intrinsics"`` ``(B, 3, 3)``, as
+            :class:`~depthnormal.sfm.data.frames.FrameFolder` items give them.
+        steps: Adam steps of each pose fit (at least 1).
+
+    Returns:
+        ``(depth, check)`` as :func:`~depthnormal.sfm.reversal.check_run_reversal` returns them.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> from depthnormal.sfm import TrainConfig, build_models, save_checkpoint
+        >>> from depthnormal.sfm.restore import read_run_checkpoint
+        >>> config = TrainConfig(net_width=0.125)
+        >>> disp_net, pose_net = build_models(config)
+        >>> state = {"step": 1, "config": config.to_dict(), "disp_net": disp_net.state_dict(),
+        ...          "pose_net": pose_net.state_dict()}
+        >>> frames = torch.rand(1, 3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+        >>> batch = {"target": frames[:, 1], "sources": frames[:, ::2], "intrinsics": torch.tensor(
+        ...     [[[30.0, 0.0, 15.5], [0.0, 30.0, 15.5], [0.0, 0.0, 1.0]]])}
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     run = read_run_checkpoint(save_checkpoint(pathlib.Path(d) / "c.pt", state),
+        ...                               resume=False, pose=True)
+        ...     depth, check = check_run_snippets(run, batch, steps=1)
+        >>> depth.shape
+        torch.Size([1, 1, 32, 32])
+    """
+    return check_run_reversal(
         run.depth_network(),
         run.pose_network(),
         batch["target"],
@@ -91,7 +132,6 @@ def check_run_frames(
         batch["intrinsics"],
         steps=steps,
     )
-    return check
 
 
 def add_check_reversal(subparsers: argparse._SubParsersAction) -> None:
