@@ -1,8 +1,9 @@
 """The variants of :mod:`benchmarks.frames_study`: what each row changes in how the video is read and trained.
 
 Every variant is a dict of :class:`~depthnormal.sfm.data.frames.FrameFolder` options and
-the study's own keys (see :data:`VARIANTS`); the variants named after the hand-held
-recipe (:data:`HAND_HELD_RECIPE`) change one thing in it.
+the study's own keys (see :data:`VARIANTS`); the variants named after the earlier
+hand-held recipe (:data:`EARLIER_RECIPE`, on which the exposure, calibration, lens, field
+of view and augmentation studies ran) change one thing in it.
 """
 
 from __future__ import annotations
@@ -12,10 +13,12 @@ from typing import Any
 from benchmarks.hand_held import HIGH_SIZE
 from depthnormal.sfm.data.frames import STATIC_THRESHOLD
 
-#: The hand-held recipe of docs/tutorials/own_video.rst (a variant's name and options); the
-#: variants named after it change one thing.
-HAND_HELD_RECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
-RECIPE: dict[str, Any] = {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "street+rooms"}
+#: The hand-held recipe of docs/tutorials/own_video.rst (a variant's name and options).
+HAND_HELD_RECIPE = "strides 8, 16, 32 + 12 street sequences + 12 walked rooms"
+RECIPE: dict[str, Any] = {"strides": (8, 16, 32), "prior": 12, "prior_scenes": "street+rooms"}
+#: The recipe before it, at strides 4, 8, 16; the variants named after it change one thing.
+EARLIER_RECIPE = "strides 4, 8, 16 + 12 street sequences + 12 walked rooms"
+EARLIER: dict[str, Any] = {**RECIPE, "strides": (4, 8, 16)}
 
 #: The variants: FrameFolder options, the training size, how training starts ("pretrained":
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
@@ -69,29 +72,25 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "objective": {"automask": True, "min_reprojection": True},
     },
     "strides 4, 8, 16 + 12 walked rooms": {"strides": (4, 8, 16), "prior": 12, "prior_scenes": "rooms"},
-    HAND_HELD_RECIPE: dict(RECIPE),
-    f"{HAND_HELD_RECIPE}, matched exposure": {**RECIPE, "objective": {"match_exposure": True}},
-    f"{HAND_HELD_RECIPE}, L1": {**RECIPE, "objective": {"ssim_weight": 0.0}},
-    f"{HAND_HELD_RECIPE}, L1, matched exposure": {
-        **RECIPE,
+    EARLIER_RECIPE: dict(EARLIER),
+    f"{EARLIER_RECIPE}, matched exposure": {**EARLIER, "objective": {"match_exposure": True}},
+    f"{EARLIER_RECIPE}, L1": {**EARLIER, "objective": {"ssim_weight": 0.0}},
+    f"{EARLIER_RECIPE}, L1, matched exposure": {
+        **EARLIER,
         "objective": {"ssim_weight": 0.0, "match_exposure": True},
     },
-    f"{HAND_HELD_RECIPE}, mirrored + colour jitter": {
-        **RECIPE,
+    f"{EARLIER_RECIPE}, mirrored + colour jitter": {
+        **EARLIER,
         "augment": {"flip_augment": True, "color_augment": 0.2},
     },
-    f"{HAND_HELD_RECIPE}, mirrored + colour jitter + zoom": {
-        **RECIPE,
+    f"{EARLIER_RECIPE}, mirrored + colour jitter + zoom": {
+        **EARLIER,
         "augment": {"flip_augment": True, "color_augment": 0.2, "zoom_augment": 0.15},
     },
-    f"{HAND_HELD_RECIPE}, undistorted": {**RECIPE, "undistort": True},
+    f"{EARLIER_RECIPE}, undistorted": {**EARLIER, "undistort": True},
+    f"{EARLIER_RECIPE}, exp head": {**EARLIER, "disparity_head": "exp"},
+    HAND_HELD_RECIPE: dict(RECIPE),
     f"{HAND_HELD_RECIPE}, exp head": {**RECIPE, "disparity_head": "exp"},
-    "strides 8, 16, 32 + 12 street sequences + 12 walked rooms": {**RECIPE, "strides": (8, 16, 32)},
-    "strides 8, 16, 32 + 12 street sequences + 12 walked rooms, exp head": {
-        **RECIPE,
-        "strides": (8, 16, 32),
-        "disparity_head": "exp",
-    },
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,

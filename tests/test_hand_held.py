@@ -118,7 +118,7 @@ def test_a_rough_calibration_scales_the_focal_lengths_only() -> None:
 
 def test_the_undistorted_variants_need_a_lens(capsys) -> None:
     undistorted = [name for name, options in frames_variants.VARIANTS.items() if options.get("undistort")]
-    assert undistorted == [f"{frames_variants.HAND_HELD_RECIPE}, undistorted"]
+    assert undistorted == [f"{frames_variants.EARLIER_RECIPE}, undistorted"]
     with pytest.raises(SystemExit) as stop:
         frames_study.main(["--variants", undistorted[0], "--steps", "1"])
     assert stop.value.code == 2
