@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -148,3 +149,16 @@ def test_a_lens_video_images_each_ray_where_opencvs_model_puts_it() -> None:
     through_pinhole = plane_residuals(xd, yd)
     assert (through_model < 0.006).all()  # metres: the nearest-pixel sampling of the rendering
     assert (through_model < through_pinhole / 3).all(), (through_model, through_pinhole)
+
+
+def test_the_tutorials_hand_held_recipe_is_the_studys() -> None:
+    # The command the own-video tutorial gives for hand-held footage trains what the
+    # study measured as HAND_HELD_RECIPE.
+    page = (Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "own_video.rst").read_text()
+    block = page.split("**For a hand-held video**")[1].split("depthnormal train")[1].split("\n\n")[0]
+    options = block.replace("\\\n", " ").split()
+    strides = options[options.index("--frame-strides") + 1 : options.index("--prior-sequences")]
+    recipe = frames_variants.VARIANTS[frames_variants.HAND_HELD_RECIPE]
+    assert tuple(int(s) for s in strides) == recipe["strides"]
+    assert int(options[options.index("--prior-sequences") + 1]) == recipe["prior"]
+    assert options[options.index("--prior-scenes") + 1] == recipe["prior_scenes"]
