@@ -18,6 +18,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
+from torch import nn
 from torch.utils.data import Dataset
 
 from depthnormal.sfm.argtypes import depth_meters, positive_int
@@ -203,7 +204,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
     check_writable_folder(out, "--out")
     config = restored.config
-    disp_net = restored.depth_network()
+    disp_net: nn.Module = restored.depth_network()
     if args.reverse_depth:
         from depthnormal.sfm.reversal import ReversedDepthNetwork
 

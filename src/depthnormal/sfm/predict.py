@@ -239,7 +239,7 @@ def _run_predict(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not empty: choose another folder, or give --overwrite")
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    disp_net = restored.depth_network()
+    disp_net: nn.Module = restored.depth_network()
     if args.reverse_depth:
         from depthnormal.sfm.reversal import ReversedDepthNetwork
 
