@@ -46,6 +46,7 @@ Usage::
     python -m benchmarks.frames_study --field-of-view 68.17 --variants "$R"  # its undistorted view
     python -m benchmarks.frames_study --scene motorcycle --variants "$R"   # a real scene, re-filmed
     python -m benchmarks.frames_study --measure-static                # the static-frame threshold
+    python -m benchmarks.frames_study --scene motorcycle --out m0 --export-only   # the videos alone
 
 ``--scene motorcycle`` films, in place of the rooms, the one real photograph with
 measured depth that scikit-image ships (the Middlebury 2014 motorcycle), re-filmed along
@@ -96,7 +97,8 @@ from depthnormal.sfm.data.frames import FrameFolder
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import initial_weights
-from depthnormal.synthetic.export import write_frames
+from depthnormal.synthetic import SyntheticSequence
+from depthnormal.synthetic.export import FramesExport, write_frames
 
 
 def _row(name: str, snippets: str, metrics: dict[str, float]) -> list[str]:
@@ -140,9 +142,10 @@ def street_network(args: argparse.Namespace, out: Path) -> Path:
     return checkpoint
 
 
-def run_study(args: argparse.Namespace, out: Path) -> None:
-    started = time.perf_counter()
-    train_seed = args.seed if args.train_seed is None else args.train_seed
+def export_videos(
+    args: argparse.Namespace, out: Path
+) -> tuple[SyntheticSequence, FramesExport, FramesExport]:
+    """The study's training video, and the frames folders of it and the held-out video under ``out``."""
     lens = None if args.distortion is None else tuple(parse_distortion(args.distortion).tolist())
     if args.scene == "motorcycle":
         train_video = refilmed_video(args.seed, args.frames, args.static, forward=args.forward)
@@ -158,6 +161,13 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         )  # fmt: skip
     train_dir = write_frames(out / "train_video", train_video, depth_png=False)
     test_dir = write_frames(out / "test_video", test_video, depth_png=False)
+    return train_video, train_dir, test_dir
+
+
+def run_study(args: argparse.Namespace, out: Path) -> None:
+    started = time.perf_counter()
+    train_seed = args.seed if args.train_seed is None else args.train_seed
+    train_video, train_dir, test_dir = export_videos(args, out)
     rendered = time.perf_counter() - started
     trained_intrinsics = rough_intrinsics(train_video.intrinsics, args.focal_error)
     # Read once (the ground-truth normals of every item included), shared by every variant;
@@ -341,6 +351,12 @@ def main(argv: list[str] | None = None) -> None:
         "--measure-static", action="store_true", help="print the static-frame measurement only"
     )
     parser.add_argument(
+        "--export-only",
+        action="store_true",
+        help="write the training and held-out videos as frames folders under --out (train_video/, "
+        "test_video/: frames, calibration.txt, depth) and stop: for depthnormal's own commands",
+    )
+    parser.add_argument(
         "--variants",
         type=lambda text: [name.strip() for name in text.split(";") if name.strip()],
         default=None,
@@ -385,6 +401,12 @@ def main(argv: list[str] | None = None) -> None:
         args.test_frames = max(2, args.frames // 4)
     if args.measure_static:
         measure_static([0, 1, 2, 3], max(args.frames // 4, 8))
+        return
+    if args.export_only:
+        if args.out is None:
+            parser.error("--export-only needs --out (where the frames folders go)")
+        _, train_dir, test_dir = export_videos(args, args.out)
+        print(f"wrote {train_dir.frames} and {test_dir.frames}, with their depth maps")
         return
     if args.out is None:
         with tempfile.TemporaryDirectory() as folder:

@@ -20,6 +20,7 @@ from benchmarks.hand_held import (
     slowed,
 )
 from depthnormal.sfm.calibration import parse_intrinsics
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.synthetic import SyntheticSequence, make_scene
 
 
@@ -106,6 +107,22 @@ def test_the_study_counts_the_snippets_it_trains_on(tmp_path, capsys) -> None:
     constants = re.findall(r"\| constant depth +\| +\| ([0-9.]+) ", printed)
     assert len(constants) == 2
     assert constants[0] != constants[1]
+
+
+def test_export_only_writes_the_studys_videos_for_the_commands(tmp_path, capsys) -> None:
+    frames_study.main(["--frames", "8", "--out", str(tmp_path), "--export-only"])
+    assert "wrote" in capsys.readouterr().out
+    video = hand_held_video(0, 8, 0.25, 8 // 3)  # what the study trains on: the same frames
+    folder = tmp_path / "train_video"
+    evaluation = FrameFolderEvaluation(folder / "frames", folder / "depth")
+    assert len(evaluation) == 8
+    torch.testing.assert_close(evaluation[5]["depth"], video.depth[5], rtol=0, atol=0)
+    torch.testing.assert_close(evaluation[5]["intrinsics"], video.intrinsics.float(), rtol=1e-6, atol=0)
+    assert len(list((tmp_path / "test_video" / "frames").glob("*.png"))) == 2  # --frames / 4
+    assert not (tmp_path / "runs").exists()  # nothing trained
+    with pytest.raises(SystemExit):
+        frames_study.main(["--export-only"])
+    assert "--export-only needs --out" in capsys.readouterr().err
 
 
 def test_a_rough_calibration_scales_the_focal_lengths_only() -> None:
