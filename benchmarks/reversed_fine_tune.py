@@ -1,0 +1,162 @@
+r"""Turn an inverted run round in training: distil its reversed depth, then fine-tune.
+
+``depthnormal check-reversal`` tells a run that learned near and far swapped, and
+``--reverse-depth`` then reverses its output; the network itself stays in the wrong
+branch. This script asks whether training can do better. For a run trained on a frames
+folder it
+
+1. distils :class:`~depthnormal.sfm.reversal.ReversedDepthNetwork` of the run's depth
+   network into a copy of that network (``--distil-steps`` Adam steps on the targets of
+   the run's own snippets; L1 between the log disparities at every scale), beside a
+   fresh pose network: the run's poses belong to the other branch;
+2. trains from there (``init_from``) with the run's own configuration, at its budget
+   unless ``--stage1-steps`` / ``--stage2-steps`` say otherwise;
+
+and scores, on every frame of the training and held-out videos that
+``frames_study --export-only`` wrote (``--videos``), the run as it is, its reversal,
+the distilled network and the fine-tuned one (Abs Rel and depth order :math:`\rho`,
+median-scaled as ``depthnormal evaluate`` scores them), with the reversal check of the
+fine-tuned run. The control, the same budget trained from the run's own weights (its
+branch kept), and that run reversed, say what the extra training alone gives.
+
+Usage::
+
+    python -m benchmarks.frames_study --scene motorcycle --seed 0 --out m0 --export-only
+    depthnormal train --data frames --data-dir m0/train_video/frames ... --out-dir m0/run
+    python -m benchmarks.reversed_fine_tune m0/run/checkpoint.pt --videos m0 --out m0/turned
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import time
+from pathlib import Path
+from typing import cast
+
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, Dataset
+
+from benchmarks.harness import machine, markdown_table
+from depthnormal.sfm import build_models, save_checkpoint, train
+from depthnormal.sfm.data.build import run_frame_folder
+from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
+from depthnormal.sfm.evaluate import evaluate_dataset
+from depthnormal.sfm.restore import RunCheckpoint, read_run_checkpoint
+from depthnormal.sfm.reversal import ReversedDepthNetwork
+from depthnormal.sfm.reversal_command import check_run_frames
+
+
+def distil_reversal(
+    run: RunCheckpoint, steps: int, *, lr: float = 1e-3, batch_size: int = 4, seed: int = 0
+) -> tuple[nn.Module, list[float]]:
+    """A copy of the run's depth network trained to predict its reversed depth.
+
+    Returns:
+        The network (eval mode) and the distillation loss of every step.
+    """
+    teacher = ReversedDepthNetwork(run.depth_network()).eval()
+    student = copy.deepcopy(teacher.disp_net).train()
+    frames = run_frame_folder(run.config)
+    loader = DataLoader(
+        cast(Dataset, frames),
+        batch_size=batch_size,
+        shuffle=True,
+        drop_last=True,
+        generator=torch.Generator().manual_seed(seed),
+    )
+    optimizer = torch.optim.Adam(student.parameters(), lr=lr)
+    losses: list[float] = []
+    while len(losses) < steps:
+        for batch in loader:
+            image = batch["target"]
+            with torch.no_grad():
+                wanted = [d.log() for d in teacher(image)]
+            loss = sum(
+                ((d.log() - w).abs().mean() for d, w in zip(student(image), wanted, strict=True)),
+                torch.zeros(()),
+            )
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            losses.append(float(loss.detach()))
+            if len(losses) == steps:
+                break
+    return student.eval(), losses
+
+
+def turned_checkpoint(run: RunCheckpoint, disp_net: nn.Module, path: Path) -> Path:
+    """A checkpoint of ``disp_net`` beside a fresh pose network, in the run's configuration."""
+    _, pose_net = build_models(run.config)
+    state = {
+        "step": 0,
+        "config": run.config.to_dict(),
+        "disp_net": disp_net.state_dict(),
+        "pose_net": pose_net.state_dict(),
+    }
+    return save_checkpoint(path, state)
+
+
+def score(disp_net: nn.Module, videos: Path, size: tuple[int, int]) -> list[str]:
+    """Abs Rel and rho on the training and held-out videos under ``videos``."""
+    cells = []
+    for video in ("train_video", "test_video"):
+        evaluation = FrameFolderEvaluation(videos / video / "frames", videos / video / "depth")
+        metrics = evaluate_dataset(disp_net.eval(), evaluation, input_size=size)
+        cells += [f"{metrics['abs_rel']:.3f}", f"{metrics['depth_order']:+.2f}"]
+    return cells
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("checkpoint", type=Path, help="a checkpoint.pt of depthnormal train --data frames")
+    parser.add_argument("--videos", type=Path, required=True, help="frames_study --export-only --out folder")
+    parser.add_argument("--out", type=Path, required=True, help="where the distilled and fine-tuned runs go")
+    parser.add_argument("--distil-steps", type=int, default=300, help="distillation steps")
+    for stage in (1, 2):
+        parser.add_argument(f"--stage{stage}-steps", type=int, default=None, help="default: the run's")
+    args = parser.parse_args(argv)
+    run = read_run_checkpoint(args.checkpoint, resume=False, pose=True)
+    config = run.config
+    size = (config.height, config.width)
+    started = time.perf_counter()
+    student, losses = distil_reversal(run, args.distil_steps)
+    distilled = time.perf_counter() - started
+    init = turned_checkpoint(run, student, args.out / "distilled" / "checkpoint.pt")
+    budget = {
+        "stage1_steps": config.stage1_steps if args.stage1_steps is None else args.stage1_steps,
+        "stage2_steps": config.stage2_steps if args.stage2_steps is None else args.stage2_steps,
+    }
+    fine = dataclasses.replace(config, init_from=str(init), out_dir=str(args.out / "fine_tuned"), **budget)
+    result = train(fine, progress=False, overwrite=True)
+    check = check_run_frames(args.out / "fine_tuned" / "checkpoint.pt")
+    kept = dataclasses.replace(fine, init_from=str(args.checkpoint), out_dir=str(args.out / "continued"))
+    control = train(kept, progress=False, overwrite=True)
+    networks: list[tuple[str, nn.Module]] = [
+        ("the run", run.depth_network()),
+        ("its reversal (--reverse-depth)", ReversedDepthNetwork(run.depth_network())),
+        (f"distilled ({args.distil_steps} steps)", student),
+        (f"fine-tuned ({budget['stage1_steps']} + {budget['stage2_steps']} steps)", result.disp_net),
+        ("control: the run trained on as long", control.disp_net),
+        ("control, reversed", ReversedDepthNetwork(control.disp_net)),
+    ]
+    print(f"{machine()}; {args.checkpoint}")
+    print(
+        f"distillation: {distilled:.0f} s, loss {_mean(losses[:20]):.4f} over the first 20 steps, "
+        f"{_mean(losses[-20:]):.4f} over the last 20; fine-tuning {result.seconds:.0f} s; "
+        f"the fine-tuned run's check: own {check.own:.4f}, reversal {check.reversed:.4f}\n"
+    )
+    header = ["depth", "training video: Abs Rel", "ρ", "held out: Abs Rel", "ρ"]
+    print(markdown_table(header, [[name, *score(net, args.videos, size)] for name, net in networks]))
+
+
+def _mean(values: list[float]) -> float:
+    return sum(values) / max(1, len(values))
+
+
+if __name__ == "__main__":
+    main()
