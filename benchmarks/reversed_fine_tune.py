@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--videos", type=Path, required=True, help="frames_study --export-only --out folder")
     parser.add_argument("--out", type=Path, required=True, help="where the distilled and fine-tuned runs go")
     parser.add_argument("--distil-steps", type=int, default=300, help="distillation steps")
+    parser.add_argument("--check-stride", type=int, default=16, help="stride of the check's snippets")
     for stage in (1, 2):
         parser.add_argument(f"--stage{stage}-steps", type=int, default=None, help="default: the run's")
     args = parser.parse_args(argv)
@@ -133,7 +134,7 @@ def main(argv: list[str] | None = None) -> None:
     }
     fine = dataclasses.replace(config, init_from=str(init), out_dir=str(args.out / "fine_tuned"), **budget)
     result = train(fine, progress=False, overwrite=True)
-    check = check_run_frames(args.out / "fine_tuned" / "checkpoint.pt")
+    check = check_run_frames(args.out / "fine_tuned" / "checkpoint.pt", stride=args.check_stride)
     kept = dataclasses.replace(fine, init_from=str(args.checkpoint), out_dir=str(args.out / "continued"))
     control = train(kept, progress=False, overwrite=True)
     networks: list[tuple[str, nn.Module]] = [
