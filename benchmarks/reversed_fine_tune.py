@@ -171,6 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--distil-steps", type=int, default=300, help="distillation steps")
     parser.add_argument("--check-stride", type=int, default=16, help="stride of the check's snippets")
     parser.add_argument("--pose-warmup", type=int, default=0, help="pose-only steps on the distilled depth")
+    parser.add_argument("--seed", type=int, default=None, help="the fine-tuning's seed (default: the run's)")
     for stage in (1, 2):
         parser.add_argument(f"--stage{stage}-steps", type=int, default=None, help="default: the run's")
     args = parser.parse_args(argv)
@@ -182,11 +183,14 @@ def main(argv: list[str] | None = None) -> None:
     distilled = time.perf_counter() - started
     pose_net, pose_losses = warm_pose(run, student, args.pose_warmup) if args.pose_warmup else (None, [])
     init = turned_checkpoint(run, student, args.out / "distilled" / "checkpoint.pt", pose_net)
-    budget = {
-        "stage1_steps": config.stage1_steps if args.stage1_steps is None else args.stage1_steps,
-        "stage2_steps": config.stage2_steps if args.stage2_steps is None else args.stage2_steps,
-    }
-    fine = dataclasses.replace(config, init_from=str(init), out_dir=str(args.out / "fine_tuned"), **budget)
+    fine = dataclasses.replace(
+        config,
+        init_from=str(init),
+        out_dir=str(args.out / "fine_tuned"),
+        stage1_steps=config.stage1_steps if args.stage1_steps is None else args.stage1_steps,
+        stage2_steps=config.stage2_steps if args.stage2_steps is None else args.stage2_steps,
+        seed=config.seed if args.seed is None else args.seed,
+    )
     result = train(fine, progress=False, overwrite=True)
     check = check_run_frames(args.out / "fine_tuned" / "checkpoint.pt", stride=args.check_stride)
     kept = dataclasses.replace(fine, init_from=str(args.checkpoint), out_dir=str(args.out / "continued"))
@@ -195,7 +199,7 @@ def main(argv: list[str] | None = None) -> None:
         ("the run", run.depth_network()),
         ("its reversal (--reverse-depth)", ReversedDepthNetwork(run.depth_network())),
         (f"distilled ({args.distil_steps} steps)", student),
-        (f"fine-tuned ({budget['stage1_steps']} + {budget['stage2_steps']} steps)", result.disp_net),
+        (f"fine-tuned ({fine.stage1_steps} + {fine.stage2_steps} steps)", result.disp_net),
         ("control: the run trained on as long", control.disp_net),
         ("control, reversed", ReversedDepthNetwork(control.disp_net)),
     ]
