@@ -27,6 +27,7 @@ Usage::
     python -m benchmarks.frames_study --scene motorcycle --seed 0 --out m0 --export-only
     depthnormal train --data frames --data-dir m0/train_video/frames ... --out-dir m0/run
     python -m benchmarks.reversed_fine_tune m0/run/checkpoint.pt --videos m0 --out m0/turned
+    python -m benchmarks.reversed_fine_tune m0/run/checkpoint.pt --videos m0 --out m0/warm --pose-warmup 300
 """
 
 from __future__ import annotations
