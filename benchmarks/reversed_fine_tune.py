@@ -173,6 +173,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--check-stride", type=int, default=16, help="stride of the check's snippets")
     parser.add_argument("--pose-warmup", type=int, default=0, help="pose-only steps on the distilled depth")
     parser.add_argument("--seed", type=int, default=None, help="the fine-tuning's seed (default: the run's)")
+    parser.add_argument(
+        "--prior-sequences", type=int, default=None, help="the prior's sequences (default: the run's)"
+    )
     for stage in (1, 2):
         parser.add_argument(f"--stage{stage}-steps", type=int, default=None, help="default: the run's")
     args = parser.parse_args(argv)
@@ -184,6 +187,7 @@ def main(argv: list[str] | None = None) -> None:
     distilled = time.perf_counter() - started
     pose_net, pose_losses = warm_pose(run, student, args.pose_warmup) if args.pose_warmup else (None, [])
     init = turned_checkpoint(run, student, args.out / "distilled" / "checkpoint.pt", pose_net)
+    prior = config.prior_sequences if args.prior_sequences is None else args.prior_sequences
     fine = dataclasses.replace(
         config,
         init_from=str(init),
@@ -191,6 +195,8 @@ def main(argv: list[str] | None = None) -> None:
         stage1_steps=config.stage1_steps if args.stage1_steps is None else args.stage1_steps,
         stage2_steps=config.stage2_steps if args.stage2_steps is None else args.stage2_steps,
         seed=config.seed if args.seed is None else args.seed,
+        prior_sequences=prior,
+        prior_scenes=config.prior_scenes if prior else "street",  # the default, which needs no sequences
     )
     result = train(fine, progress=False, overwrite=True)
     check = check_run_frames(args.out / "fine_tuned" / "checkpoint.pt", stride=args.check_stride)
