@@ -17,7 +17,7 @@ from orthographic projections*, TPAMI 1989; Koenderink & van Doorn, *Affine stru
 from motion*, JOSA A 1991); perspective (the :math:`x^2 / f^2` terms of a rotation's
 flow, which a translation lacks) and motion along the optical axis (a magnification that
 depends on depth, which no rotation makes) break it. A network trained on slow
-hand-held footage can settle in either branch, and nothing in training moves it across:
+hand-held footage can settle in either branch, and training on seldom brings it across:
 the depths between the two are flatter, which the loss likes less than either.
 
 :func:`check_reversal` asks the photometric term which branch explains the frames
