@@ -152,6 +152,12 @@ def _add_train(subparsers: argparse._SubParsersAction) -> None:
         help="replace the run that --out-dir already holds (its run files are deleted first)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--no-check-reversal",
+        action="store_true",
+        help="--data frames: skip the reversal check that ends the run (depthnormal check-reversal on its "
+        "frames, whose verdict evaluate and predict follow)",
+    )
     run = p.add_argument_group("run options (TrainConfig; defaults of the quick recipe)")
     _add_dataclass_options(run, QUICK, _RUN)
     run.add_argument(
@@ -218,6 +224,10 @@ def _run_train(args: argparse.Namespace) -> int:
         print(f"stopped early: the {config.max_minutes}-minute budget was used up")
     if result.validation:
         print(metrics_table({"validation": result.validation}))
+    if config.data == "frames" and not args.no_check_reversal and result.checkpoint is not None:
+        from depthnormal.sfm.reversal_command import check_trained_run
+
+        check_trained_run(result.checkpoint)
     return 0
 
 

@@ -26,6 +26,7 @@ from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.evaluate import KITTI_CROP_HELP, KITTI_CROPS
 from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import require_pillow
+from depthnormal.sfm.reversal_record import add_orientation_options, depth_orientation
 
 #: The evaluation sets of ``depthnormal evaluate``.
 EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val", "frames"]
@@ -136,12 +137,7 @@ def add_evaluate(subparsers: argparse._SubParsersAction) -> None:
         help=f"held-out synthetic scenes (synthetic; default: {_SCENES})",
     )
     p.add_argument("--no-baseline", action="store_true", help="skip the constant-depth baseline row")
-    p.add_argument(
-        "--reverse-depth",
-        action="store_true",
-        help="score the network's depth reversed, near and far swapped about each image's median inverse "
-        "depth (for a run that depthnormal check-reversal finds inverted)",
-    )
+    add_orientation_options(p, "score")
     p.add_argument(
         "--batch-size", type=positive_int, default=4, metavar="N", help="images per batch (default: 4)"
     )
@@ -204,8 +200,14 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
     check_writable_folder(out, "--out")
     config = restored.config
+    orientation = depth_orientation(
+        args.checkpoint,
+        reverse_depth=args.reverse_depth,
+        as_trained=args.as_trained,
+        frames_run=config.data == "frames",
+    )
     disp_net: nn.Module = restored.depth_network()
-    if args.reverse_depth:
+    if orientation.reverse:
         from depthnormal.sfm.reversal import ReversedDepthNetwork
 
         disp_net = ReversedDepthNetwork(disp_net)
@@ -217,8 +219,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     }
     info: dict[str, Any] = {"checkpoint": str(args.checkpoint), "step": restored.step, "data": args.data}
     info.update(min_depth=args.min_depth, max_depth=args.max_depth)
-    if args.reverse_depth:
-        info["depth"] = "reversed about each image's median inverse depth (--reverse-depth)"
+    if orientation.describe():
+        info["depth"] = orientation.describe()
     dataset: Dataset
     if args.data == "synthetic":
         from depthnormal.synthetic import SyntheticEvaluation
@@ -264,8 +266,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
             info["baseline"] = "one constant depth, median-scaled (every constant scores the same)"
             rows["constant (median-scaled)"] = evaluate_predictor(constant_predictor(1.0), dataset, **options)
     json_path, md_path = write_results(out, rows, info)
-    if args.reverse_depth:
-        print("the model's depth reversed (--reverse-depth)")
+    if orientation.note:
+        print(orientation.note)
     print(metrics_table(rows))
     print(f"wrote {json_path} and {md_path}")
     return 0

@@ -43,6 +43,7 @@ from depthnormal.sfm.data._io import read_image
 from depthnormal.sfm.data.frames import list_sequences
 from depthnormal.sfm.lens import Undistortion, undistortions
 from depthnormal.sfm.models import disparity_to_depth
+from depthnormal.sfm.reversal_record import add_orientation_options, depth_orientation
 from depthnormal.viz import depth_to_rgb, normals_to_rgb, save_png
 
 
@@ -204,12 +205,7 @@ def add_predict(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="write depth only (no intrinsics needed without --distortion)",
     )
-    p.add_argument(
-        "--reverse-depth",
-        action="store_true",
-        help="write the network's depth reversed, near and far swapped about each frame's median inverse "
-        "depth (for a run that depthnormal check-reversal finds inverted)",
-    )
+    add_orientation_options(p, "write")
     p.add_argument(
         "--overwrite", action="store_true", help="write into an --out folder that exists and is not empty"
     )
@@ -239,8 +235,14 @@ def _run_predict(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not empty: choose another folder, or give --overwrite")
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
+    orientation = depth_orientation(
+        args.checkpoint,
+        reverse_depth=args.reverse_depth,
+        as_trained=args.as_trained,
+        frames_run=config.data == "frames",
+    )
     disp_net: nn.Module = restored.depth_network()
-    if args.reverse_depth:
+    if orientation.reverse:
         from depthnormal.sfm.reversal import ReversedDepthNetwork
 
         disp_net = ReversedDepthNetwork(disp_net)
@@ -258,7 +260,9 @@ def _run_predict(args: argparse.Namespace) -> int:
     size = f"{config.height}x{config.width}"
     print(
         f"predicted {done.frames} frames at {size} (checkpoint step {restored.step}); wrote {what} "
-        f"under {out}{' (depth reversed)' if args.reverse_depth else ''}. Depth is relative: monocular "
+        f"under {out}{' (depth reversed)' if orientation.reverse else ''}. Depth is relative: monocular "
         "training leaves its scale unknown"
     )
+    if orientation.note:
+        print(orientation.note)
     return 0

@@ -8,17 +8,18 @@ size, with its intrinsics and lens, drops the frames at rest, takes ``--snippets
 snippets at ``--stride`` spread over the rest, and compares the photometric term of the
 run's depth with that of its reversal, each with the poses refitted
 (:func:`~depthnormal.sfm.reversal.check_run_reversal`). It prints both and its verdict
-and writes them to ``reversal.json``. Where the reversal wins, ``depthnormal evaluate``
-and ``depthnormal predict`` take ``--reverse-depth``
-(:class:`~depthnormal.sfm.reversal.ReversedDepthNetwork`).
+and writes them to ``reversal.json`` with the checkpoint's SHA-256.
+``depthnormal train --data frames`` runs the same check when it ends
+(:func:`check_trained_run`), and ``depthnormal evaluate`` and ``predict`` follow the
+verdict recorded beside the checkpoint (:mod:`~depthnormal.sfm.reversal_record`).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,12 +29,23 @@ from torch.utils.data import default_collate
 
 from depthnormal.sfm.argtypes import positive_int
 from depthnormal.sfm.reversal import ReversalCheck, check_run_reversal
+from depthnormal.sfm.reversal_record import REVERSAL_FILE, write_check
+
+__all__ = [
+    "CHECK_DEFAULTS",
+    "REVERSAL_FILE",
+    "add_check_reversal",
+    "check_report",
+    "check_run_frames",
+    "check_run_snippets",
+    "check_trained_run",
+]
 
 if TYPE_CHECKING:
     from depthnormal.sfm.restore import RunCheckpoint
 
-#: The name of the check's record, written beside the checkpoint unless ``--out`` says where.
-REVERSAL_FILE = "reversal.json"
+#: The check's settings that ``depthnormal train`` uses, and ``check-reversal``'s defaults.
+CHECK_DEFAULTS = {"stride": 16, "snippets": 8, "steps": 150}
 
 
 def check_run_frames(
@@ -89,6 +101,50 @@ def check_run_frames(
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
     _, check = check_run_snippets(run, default_collate([frames[int(i)] for i in picks]), steps=steps)
     return check
+
+
+def check_trained_run(checkpoint: Path) -> Path | None:
+    """The check that ends ``depthnormal train --data frames``: run, recorded beside the checkpoint, printed.
+
+    It uses :data:`CHECK_DEFAULTS`. A video too short for their stride is not an error
+    of the training, which is done: the run is kept, the check is skipped with a line
+    saying so, and is left to ``check-reversal --stride``.
+
+    Returns:
+        The record written, or None where the check was skipped.
+    """
+    started = time.perf_counter()
+    try:
+        check = check_run_frames(checkpoint, **CHECK_DEFAULTS)
+    except ValueError as error:
+        print(f"reversal check skipped: {error}; depthnormal check-reversal {checkpoint} --stride N runs it")
+        return None
+    path = write_check(check, checkpoint, checkpoint.parent, data_dir=None, **CHECK_DEFAULTS)
+    print(f"reversal check ({time.perf_counter() - started:.0f} s; wrote {path}):")
+    print("\n".join(check_report(check)))
+    return path
+
+
+def check_report(check: ReversalCheck) -> list[str]:
+    r"""The lines that say what a check found, as ``check-reversal`` and ``train`` print them.
+
+    Example:
+        >>> from depthnormal.sfm.reversal import ReversalCheck
+        >>> print("\n".join(check_report(ReversalCheck(0.12, 0.1, torch.ones(1, 1, 2, 2)))))
+        photometric term, poses refitted: the run's depth 0.1200, its reversal 0.1000
+        the reversal explains the frames better: the depth is likely inverted (near and far swapped)
+        depthnormal evaluate and predict use it reversed (--as-trained: as trained)
+    """
+    found = f"the run's depth {check.own:.4f}, its reversal {check.reversed:.4f}"
+    lines = [f"photometric term, poses refitted: {found}"]
+    if check.prefers_reversal:
+        lines += [
+            "the reversal explains the frames better: the depth is likely inverted (near and far swapped)",
+            "depthnormal evaluate and predict use it reversed (--as-trained: as trained)",
+        ]
+    else:
+        lines.append("the depth explains the frames better than its reversal")
+    return lines
 
 
 def check_run_snippets(
@@ -160,12 +216,14 @@ def add_check_reversal(subparsers: argparse._SubParsersAction) -> None:
         help="the frames folder (default: the run's); calibration.txt beside it where the run has no "
         "intrinsics",
     )
-    for option, default, text in (
-        ("--stride", 16, "frames between a snippet's frames"),
-        ("--snippets", 8, "snippets scored, spread over the video"),
-        ("--steps", 150, "Adam steps of each pose fit"),
+    for name, text in (
+        ("stride", "frames between a snippet's frames"),
+        ("snippets", "snippets scored, spread over the video"),
+        ("steps", "Adam steps of each pose fit"),
     ):
-        p.add_argument(option, type=positive_int, default=default, metavar="N", help=f"{text} ({default})")
+        default = CHECK_DEFAULTS[name]
+        text = f"{text} ({default})"
+        p.add_argument(f"--{name}", type=positive_int, default=default, metavar="N", help=text)
     p.add_argument(
         "--out",
         type=Path,
@@ -180,31 +238,9 @@ def _run_check_reversal(args: argparse.Namespace) -> int:
 
     out: Path = args.out or args.checkpoint.parent
     check_writable_folder(out, "--out")
-    check = check_run_frames(
-        args.checkpoint, data_dir=args.data_dir, stride=args.stride, snippets=args.snippets, steps=args.steps
-    )
-    record = {
-        "checkpoint": str(args.checkpoint),
-        "data_dir": None if args.data_dir is None else str(args.data_dir),
-        "stride": args.stride,
-        "snippets": args.snippets,
-        "steps": args.steps,
-        "own": check.own,
-        "reversed": check.reversed,
-        "prefers_reversal": check.prefers_reversal,
-    }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / REVERSAL_FILE).write_text(json.dumps(record, indent=2) + "\n")
-    print(
-        f"photometric term, poses refitted: the run's depth {check.own:.4f}, "
-        f"its reversal {check.reversed:.4f}"
-    )
-    if check.prefers_reversal:
-        print(
-            "the reversal explains the frames better: the depth is likely inverted (near and far swapped); "
-            "give --reverse-depth to depthnormal evaluate and predict"
-        )
-    else:
-        print("the depth explains the frames better than its reversal")
-    print(f"wrote {out / REVERSAL_FILE}")
+    settings = {"stride": args.stride, "snippets": args.snippets, "steps": args.steps}
+    check = check_run_frames(args.checkpoint, data_dir=args.data_dir, **settings)
+    path = write_check(check, args.checkpoint, out, data_dir=args.data_dir, **settings)
+    print("\n".join(check_report(check)))
+    print(f"wrote {path}")
     return 0

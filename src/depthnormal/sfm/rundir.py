@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 
 #: What a run writes into its directory (besides ``preview_*.png`` and interrupted checkpoint writes).
-RUN_FILES = ("config.json", "checkpoint.pt", "train.csv", "val.csv", "tensorboard")
+RUN_FILES = ("config.json", "checkpoint.pt", "train.csv", "val.csv", "tensorboard", "reversal.json")
 _RUN_PATTERNS = ("preview_*.png", ".checkpoint.pt.*.tmp")
 
 
