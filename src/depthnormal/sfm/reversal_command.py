@@ -115,7 +115,12 @@ def check_trained_run(checkpoint: Path) -> Path | None:
     """
     started = time.perf_counter()
     try:
-        check = check_run_frames(checkpoint, **CHECK_DEFAULTS)
+        check = check_run_frames(
+            checkpoint,
+            stride=CHECK_DEFAULTS["stride"],
+            snippets=CHECK_DEFAULTS["snippets"],
+            steps=CHECK_DEFAULTS["steps"],
+        )
     except ValueError as error:
         print(f"reversal check skipped: {error}; depthnormal check-reversal {checkpoint} --stride N runs it")
         return None
