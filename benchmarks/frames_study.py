@@ -204,6 +204,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
         head = options.pop("disparity_head", base.disparity_head)
         objective = dataclasses.replace(base.objective, **options.pop("objective", {}))
         augment = options.pop("augment", {})
+        trainer = options.pop("config", {})
         undistort = options.pop("undistort", False)
         distortion = args.distortion if undistort else None
         t0 = time.perf_counter()
@@ -224,6 +225,7 @@ def run_study(args: argparse.Namespace, out: Path) -> None:
             objective=objective,
             init_from=init_from,
             **augment,
+            **trainer,
             out_dir=str(out / "runs" / name.replace(" ", "_").replace(",", "")),
         )
         if trains:

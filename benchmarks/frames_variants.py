@@ -24,7 +24,8 @@ EARLIER: dict[str, Any] = {**RECIPE, "strides": (4, 8, 16)}
 #: from the street network of ``--pretrained``; "learning_rate"; "train": False scores that network
 #: as it is), "prior": synthetic sequences trained beside the video (``prior_sequences``; of the
 #: ``prior_scenes``, street by default),
-#: "objective": ObjectiveConfig fields changed from the quick recipe's and "disparity_head" DispNet's head.
+#: "objective": ObjectiveConfig fields changed from the quick recipe's, "disparity_head" DispNet's head,
+#: "augment" the augmentation's TrainConfig fields and "config" other TrainConfig fields.
 VARIANTS: dict[str, dict[str, Any]] = {
     "every frame, stride 1": {"strides": 1},
     "static frames dropped": {"strides": 1, "static_threshold": STATIC_THRESHOLD},
@@ -91,6 +92,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     f"{EARLIER_RECIPE}, exp head": {**EARLIER, "disparity_head": "exp"},
     HAND_HELD_RECIPE: dict(RECIPE),
     f"{HAND_HELD_RECIPE}, exp head": {**RECIPE, "disparity_head": "exp"},
+    f"{HAND_HELD_RECIPE}, no explainability mask": {**RECIPE, "config": {"explainability": False}},
     "strides 4, 8, 16 + 12 street sequences, exp head": {
         "strides": (4, 8, 16),
         "prior": 12,

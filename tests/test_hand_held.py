@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -179,3 +180,14 @@ def test_the_tutorials_hand_held_recipe_is_the_studys() -> None:
     assert tuple(int(s) for s in strides) == recipe["strides"]
     assert int(options[options.index("--prior-sequences") + 1]) == recipe["prior"]
     assert options[options.index("--prior-scenes") + 1] == recipe["prior_scenes"]
+
+
+def test_a_variant_sets_trainer_fields_through_its_config_key(tmp_path, monkeypatch) -> None:
+    name = f"{frames_variants.HAND_HELD_RECIPE}, no explainability mask"
+    assert frames_variants.VARIANTS[name] == {**frames_variants.RECIPE, "config": {"explainability": False}}
+    quick = {"strides": 1, "config": {"explainability": False}}  # the same key on a variant that trains fast
+    monkeypatch.setitem(frames_variants.VARIANTS, "no mask", quick)
+    frames_study.main(["--steps", "1", "--frames", "8", "--out", str(tmp_path), "--variants", "no mask"])
+    config = json.loads((tmp_path / "runs" / "no_mask" / "config.json").read_text())
+    assert config["explainability"] is False
+    assert quick == {"strides": 1, "config": {"explainability": False}}  # the study did not consume it
