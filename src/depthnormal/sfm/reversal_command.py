@@ -83,24 +83,50 @@ def check_run_frames(
         ...
         FileNotFoundError: checkpoint not found: no/such/checkpoint.pt
     """
+    if steps < 1:
+        raise ValueError(f"steps must be at least 1, got {steps}")
+    run, batch = check_snippets(checkpoint, data_dir=data_dir, stride=stride, snippets=snippets)
+    _, check = check_run_snippets(run, batch, steps=steps)
+    return check
+
+
+def check_snippets(
+    checkpoint: str | os.PathLike[str],
+    *,
+    data_dir: str | os.PathLike[str] | None = None,
+    stride: int = 16,
+    snippets: int = 8,
+) -> tuple[RunCheckpoint, dict[str, Tensor]]:
+    """The run (with its pose network) and the collated snippets that :func:`check_run_frames` scores.
+
+    The run's frames folder (or ``data_dir``) at the run's size, the frames at rest
+    dropped (:data:`~depthnormal.sfm.data.frames.STATIC_THRESHOLD`: they tell no depth
+    from another), and ``snippets`` snippets at ``stride`` spread evenly over the rest.
+    Arguments and errors as :func:`check_run_frames`'s.
+
+    Example:
+        >>> check_snippets("no/such/checkpoint.pt", stride=0)
+        Traceback (most recent call last):
+        ...
+        ValueError: stride must be at least 1, got 0
+    """
     from depthnormal.sfm.data.build import run_frame_folder
     from depthnormal.sfm.data.frames import STATIC_THRESHOLD
     from depthnormal.sfm.restore import read_run_checkpoint
 
-    for value, name in ((stride, "stride"), (snippets, "snippets"), (steps, "steps")):
+    for value, name in ((stride, "stride"), (snippets, "snippets")):
         if value < 1:
             raise ValueError(f"{name} must be at least 1, got {value}")
     run = read_run_checkpoint(checkpoint, resume=False, pose=True)
     config = run.config
     if data_dir is not None:
         config = dataclasses.replace(config, data="frames", data_dir=str(data_dir))
-    try:  # frames at rest tell no depth from another
+    try:
         frames = run_frame_folder(config, strides=stride, static_threshold=STATIC_THRESHOLD)
     except ValueError as error:
         raise ValueError(f"{checkpoint}: {error}") from None
     picks = torch.linspace(0, len(frames) - 1, min(snippets, len(frames))).round().long().unique()
-    _, check = check_run_snippets(run, default_collate([frames[int(i)] for i in picks]), steps=steps)
-    return check
+    return run, default_collate([frames[int(i)] for i in picks])
 
 
 def check_trained_run(checkpoint: Path) -> Path | None:
