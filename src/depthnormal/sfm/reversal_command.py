@@ -38,6 +38,7 @@ __all__ = [
     "check_report",
     "check_run_frames",
     "check_run_snippets",
+    "check_snippets",
     "check_trained_run",
 ]
 
