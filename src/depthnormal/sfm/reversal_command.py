@@ -231,8 +231,8 @@ def add_check_reversal(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Compare the photometric term of a frames run's depth with that of its reversal (near and "
             "far swapped), each with the poses refitted, on snippets of the run's frames; print both and "
-            f"the verdict and write {REVERSAL_FILE}. Where the reversal wins, give --reverse-depth to "
-            "depthnormal evaluate and predict."
+            f"the verdict and write {REVERSAL_FILE} (beside the checkpoint: depthnormal evaluate and "
+            "predict follow it). depthnormal train --data frames runs the same check when it ends."
         ),
     )
     p.add_argument(
