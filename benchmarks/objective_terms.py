@@ -23,7 +23,7 @@ from pathlib import Path
 import torch
 
 from benchmarks.harness import machine, markdown_table
-from benchmarks.reversed_fine_tune import _batches
+from benchmarks.reversed_fine_tune import snippet_batches
 from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.losses.objective import DepthNormalLoss
 from depthnormal.sfm.restore import read_run_checkpoint
@@ -35,7 +35,7 @@ def objective_terms(
 ) -> list[dict[str, float]]:
     """Each checkpoint's mean terms: ``"total"``, the objective's own, ``"photometric_unmasked"``."""
     first = read_run_checkpoint(checkpoints[0], resume=False, pose=True)
-    snippets = list(_batches(first, batches, first.config.batch_size, seed))
+    snippets = list(snippet_batches(first, batches, first.config.batch_size, seed))
     objective = DepthNormalLoss(first.config.stage_objective(1 if stage == 1 else 2))
     rows = []
     for checkpoint in checkpoints:

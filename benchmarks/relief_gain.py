@@ -32,11 +32,10 @@ import torch
 from torch import Tensor, nn
 
 from benchmarks.harness import machine, markdown_table
-from depthnormal.geometry.pose import pose_vec_to_matrix
 from depthnormal.sfm.data.frames_eval import FrameFolderEvaluation
 from depthnormal.sfm.evaluate import evaluate_dataset
 from depthnormal.sfm.models import disparity_to_depth
-from depthnormal.sfm.reversal import refitted_photometric
+from depthnormal.sfm.reversal import refitted_photometric, run_depth_and_poses
 from depthnormal.sfm.reversal_command import check_snippets
 
 GAINS = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)
@@ -66,13 +65,9 @@ def relief_rows(
 ) -> list[dict[str, float]]:
     """One row a gain: the refitted photometric term on the check's snippets, Abs Rel and ρ on ``video``."""
     run, batch = check_snippets(checkpoint, stride=stride, snippets=snippets)
-    disp_net, pose_net = run.depth_network().eval(), run.pose_network().eval()
+    disp_net = run.depth_network()
     target, sources, intrinsics = batch["target"], batch["sources"], batch["intrinsics"]
-    with torch.no_grad():  # as the check: the depth over its per-image mean, the fits in float64
-        depth = disparity_to_depth(disp_net(target)[0]).double()
-        pose_vec, _ = pose_net(target, sources)
-    depth = depth / depth.mean(dim=(-2, -1), keepdim=True)
-    poses = pose_vec_to_matrix(pose_vec.double(), "euler")
+    depth, poses = run_depth_and_poses(disp_net, run.pose_network(), target, sources)
     backwards = poses.clone()
     backwards[..., :3, 3] = -backwards[..., :3, 3]
     frames = FrameFolderEvaluation(video / "frames", video / "depth")

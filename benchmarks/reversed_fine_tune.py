@@ -69,7 +69,7 @@ def distil_reversal(
     student = copy.deepcopy(teacher.disp_net).train()
     optimizer = torch.optim.Adam(student.parameters(), lr=lr)
     losses: list[float] = []
-    for batch in _batches(run, steps, batch_size, seed):
+    for batch in snippet_batches(run, steps, batch_size, seed):
         image = batch["target"]
         with torch.no_grad():
             wanted = [d.log() for d in teacher(image)]
@@ -104,7 +104,7 @@ def warm_pose(
     disp_net.eval()
     pose_net.train()
     losses: list[float] = []
-    for batch in _batches(run, steps, batch_size, seed=1):
+    for batch in snippet_batches(run, steps, batch_size, seed=1):
         target, sources = batch["target"], batch["sources"]
         with torch.no_grad():
             depth = disparity_to_depth(disp_net(target)[0])
@@ -119,7 +119,9 @@ def warm_pose(
     return pose_net, losses
 
 
-def _batches(run: RunCheckpoint, steps: int, batch_size: int, seed: int) -> Iterator[dict[str, Tensor]]:
+def snippet_batches(
+    run: RunCheckpoint, steps: int, batch_size: int, seed: int
+) -> Iterator[dict[str, Tensor]]:
     """``steps`` shuffled batches of the run's own snippets."""
     loader = DataLoader(
         cast(Dataset, run_frame_folder(run.config)),

@@ -18,7 +18,6 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
-from torch import nn
 from torch.utils.data import Dataset
 
 from depthnormal.sfm.argtypes import depth_meters, positive_int
@@ -26,7 +25,7 @@ from depthnormal.sfm.config import TrainConfig
 from depthnormal.sfm.evaluate import KITTI_CROP_HELP, KITTI_CROPS
 from depthnormal.sfm.lens import parse_distortion
 from depthnormal.sfm.preflight import require_pillow
-from depthnormal.sfm.reversal_record import add_orientation_options, depth_orientation
+from depthnormal.sfm.reversal_record import add_orientation_options, oriented_depth_network
 
 #: The evaluation sets of ``depthnormal evaluate``.
 EvaluationData = Literal["synthetic", "kitti-eigen", "kitti-val", "frames"]
@@ -200,17 +199,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = (args.out or args.checkpoint.parent) / f"eval_{args.data}"
     check_writable_folder(out, "--out")
     config = restored.config
-    orientation = depth_orientation(
-        args.checkpoint,
-        reverse_depth=args.reverse_depth,
-        as_trained=args.as_trained,
-        frames_run=config.data == "frames",
-    )
-    disp_net: nn.Module = restored.depth_network()
-    if orientation.reverse:
-        from depthnormal.sfm.reversal import ReversedDepthNetwork
-
-        disp_net = ReversedDepthNetwork(disp_net)
+    disp_net, orientation = oriented_depth_network(args, restored)
     size = (config.height, config.width)
     options: dict[str, Any] = {
         "batch_size": args.batch_size,

@@ -43,7 +43,7 @@ from depthnormal.sfm.data._io import read_image
 from depthnormal.sfm.data.frames import list_sequences
 from depthnormal.sfm.lens import Undistortion, undistortions
 from depthnormal.sfm.models import disparity_to_depth
-from depthnormal.sfm.reversal_record import add_orientation_options, depth_orientation
+from depthnormal.sfm.reversal_record import add_orientation_options, oriented_depth_network
 from depthnormal.viz import depth_to_rgb, normals_to_rgb, save_png
 
 
@@ -235,17 +235,7 @@ def _run_predict(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not empty: choose another folder, or give --overwrite")
     restored = read_run_checkpoint(args.checkpoint, resume=False)
     config = restored.config
-    orientation = depth_orientation(
-        args.checkpoint,
-        reverse_depth=args.reverse_depth,
-        as_trained=args.as_trained,
-        frames_run=config.data == "frames",
-    )
-    disp_net: nn.Module = restored.depth_network()
-    if orientation.reverse:
-        from depthnormal.sfm.reversal import ReversedDepthNetwork
-
-        disp_net = ReversedDepthNetwork(disp_net)
+    disp_net, orientation = oriented_depth_network(args, restored)
     done = predict_frames(
         disp_net,
         (config.height, config.width),

@@ -234,6 +234,41 @@ def check_reversal(
     return ReversalCheck(own, reversal, reversed_depth)
 
 
+def run_depth_and_poses(
+    disp_net: nn.Module, pose_net: nn.Module, target: Tensor, sources: Tensor
+) -> tuple[Tensor, Tensor]:
+    """A trained run's depth of snippet targets and its poses, as the check scores them.
+
+    Args:
+        disp_net: the run's depth network (evaluation mode is set).
+        pose_net: its pose network (evaluation mode is set).
+        target: ``(B, 3, H, W)`` snippet targets at the run's training size, in ``[0, 1]``
+            (any floating dtype: the networks see them in theirs).
+        sources: ``(B, S, 3, H, W)`` their sources.
+
+    Returns:
+        ``(depth, poses)`` in float64: the depth ``(B, 1, H, W)`` over its per-image mean
+        (the scale the poses are in, as training with ``normalize_depth`` sees it) and
+        ``T_target_to_source`` ``(B, S, 4, 4)``.
+
+    Example:
+        >>> from depthnormal.sfm import TrainConfig, build_models
+        >>> disp_net, pose_net = build_models(TrainConfig(net_width=0.125))
+        >>> frames = torch.rand(1, 3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+        >>> depth, poses = run_depth_and_poses(disp_net, pose_net, frames[:, 1], frames[:, ::2])
+        >>> poses.shape, poses.dtype, round(float(depth.mean()), 6)
+        (torch.Size([1, 2, 4, 4]), torch.float64, 1.0)
+    """
+    disp_net.eval()
+    pose_net.eval()
+    dtype = next(disp_net.parameters()).dtype  # the networks run in their own precision, the fits in float64
+    with torch.no_grad():
+        depth = disparity_to_depth(disp_net(target.to(dtype))[0]).double()
+        pose_vec, _ = pose_net(target.to(dtype), sources.to(dtype))
+    depth = depth / depth.mean(dim=(-2, -1), keepdim=True)
+    return depth, pose_vec_to_matrix(pose_vec.double(), "euler")
+
+
 def check_run_reversal(
     disp_net: nn.Module,
     pose_net: nn.Module,
@@ -270,14 +305,7 @@ def check_run_reversal(
         >>> depth.shape, round(float(depth.mean()), 6)
         (torch.Size([1, 1, 32, 32]), 1.0)
     """
-    disp_net.eval()
-    pose_net.eval()
-    dtype = next(disp_net.parameters()).dtype  # the networks run in their own precision, the fits in float64
-    with torch.no_grad():
-        depth = disparity_to_depth(disp_net(target.to(dtype))[0]).double()
-        pose_vec, _ = pose_net(target.to(dtype), sources.to(dtype))
-    depth = depth / depth.mean(dim=(-2, -1), keepdim=True)
-    poses = pose_vec_to_matrix(pose_vec.double(), "euler")
+    depth, poses = run_depth_and_poses(disp_net, pose_net, target, sources)
     check = check_reversal(
         target.double(), sources.double(), intrinsics.double(), depth, poses, steps=steps, lr=lr
     )

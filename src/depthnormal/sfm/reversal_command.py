@@ -53,9 +53,9 @@ def check_run_frames(
     checkpoint: str | os.PathLike[str],
     *,
     data_dir: str | os.PathLike[str] | None = None,
-    stride: int = 16,
-    snippets: int = 8,
-    steps: int = 150,
+    stride: int = CHECK_DEFAULTS["stride"],
+    snippets: int = CHECK_DEFAULTS["snippets"],
+    steps: int = CHECK_DEFAULTS["steps"],
 ) -> ReversalCheck:
     """The reversal check of a run on snippets of the frames it trained on.
 
@@ -95,8 +95,8 @@ def check_snippets(
     checkpoint: str | os.PathLike[str],
     *,
     data_dir: str | os.PathLike[str] | None = None,
-    stride: int = 16,
-    snippets: int = 8,
+    stride: int = CHECK_DEFAULTS["stride"],
+    snippets: int = CHECK_DEFAULTS["snippets"],
 ) -> tuple[RunCheckpoint, dict[str, Tensor]]:
     """The run (with its pose network) and the collated snippets that :func:`check_run_frames` scores.
 

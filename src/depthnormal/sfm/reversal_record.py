@@ -22,6 +22,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from torch import nn
+
+    from depthnormal.sfm.restore import RunCheckpoint
     from depthnormal.sfm.reversal import ReversalCheck
 
 #: The name of the check's record, written beside the checkpoint unless ``--out`` says where.
@@ -160,6 +163,34 @@ def depth_orientation(
         return DepthOrientation(True, decided_by, note)
     kept = "the model's depth as trained: the run's reversal check kept it"
     return DepthOrientation(False, decided_by, kept)
+
+
+def oriented_depth_network(
+    args: argparse.Namespace, run: RunCheckpoint
+) -> tuple[nn.Module, DepthOrientation]:
+    """The run's depth network the way round :func:`depth_orientation` says, and that orientation.
+
+    Args:
+        args: parsed options of a subcommand with :func:`add_orientation_options` and a
+            ``checkpoint``.
+        run: that checkpoint, restored.
+
+    Returns:
+        ``(disp_net, orientation)``: the network, wrapped in
+        :class:`~depthnormal.sfm.reversal.ReversedDepthNetwork` where the depth is reversed.
+    """
+    orientation = depth_orientation(
+        args.checkpoint,
+        reverse_depth=args.reverse_depth,
+        as_trained=args.as_trained,
+        frames_run=run.config.data == "frames",
+    )
+    disp_net: nn.Module = run.depth_network()
+    if orientation.reverse:
+        from depthnormal.sfm.reversal import ReversedDepthNetwork
+
+        disp_net = ReversedDepthNetwork(disp_net)
+    return disp_net, orientation
 
 
 def add_orientation_options(parser: argparse.ArgumentParser, verb: str) -> None:
