@@ -1,4 +1,4 @@
-"""Evaluation metrics: KITTI-protocol depth metrics, depth order and surface-normal angular errors."""
+"""Evaluation metrics: KITTI-protocol depth metrics, depth order and relief, surface-normal angular errors."""
 
 from depthnormal.metrics.depth import DEPTH_METRICS, crop_mask, depth_metrics
 from depthnormal.metrics.normal import (
@@ -8,6 +8,7 @@ from depthnormal.metrics.normal import (
     normal_metrics_from_errors,
 )
 from depthnormal.metrics.order import depth_order
+from depthnormal.metrics.relief import depth_relief
 
 __all__ = [
     "DEPTH_METRICS",
@@ -16,6 +17,7 @@ __all__ = [
     "crop_mask",
     "depth_metrics",
     "depth_order",
+    "depth_relief",
     "normal_metrics",
     "normal_metrics_from_errors",
 ]

@@ -8,7 +8,9 @@ own input size; its depth is resized (bilinearly) to the ground truth's size,
 as the protocol of Eigen et al. does, then :func:`~depthnormal.metrics.depth_metrics`
 applies median scaling, the depth cap and the crop, averaging per image, and
 :func:`~depthnormal.metrics.depth_order` says whether near and far are the right
-way round (Spearman's ρ over the same pixels, averaged per image). Normals
+way round (Spearman's ρ over the same pixels, averaged per image) and
+:func:`~depthnormal.metrics.depth_relief` how deep the relief is against the truth's
+(1: as deep, 0: flat, negative: reversed; averaged per image). Normals
 are computed from the predicted depth with the paper's depth-to-normal layer and
 compared with the ground truth at the valid pixels (pooled).
 
@@ -44,6 +46,7 @@ from depthnormal.geometry.depth_to_normal import depth_to_normal
 from depthnormal.metrics.depth import DEPTH_METRICS, Crop, depth_metrics
 from depthnormal.metrics.normal import NORMAL_METRICS, angular_errors, normal_metrics_from_errors
 from depthnormal.metrics.order import depth_order
+from depthnormal.metrics.relief import depth_relief
 from depthnormal.sfm.data import size_batches
 from depthnormal.sfm.models import disparity_to_depth
 
@@ -113,7 +116,8 @@ def evaluate_predictor(
         device: where to run.
 
     Returns:
-        ``{"abs_rel": ..., ..., "a3": ..., "depth_order": ..., "normal_mean": ..., ...}`` as floats; the
+        ``{"abs_rel": ..., "a3": ..., "depth_order": ..., "depth_relief": ..., "normal_mean": ...}``
+        as floats (the seven depth metrics, then the order and the relief); the
         normal metrics only when the items have ``normals``; ``"images"`` counts
         the evaluated images.
 
@@ -128,7 +132,7 @@ def evaluate_predictor(
     """
     # One image size per batch: the Eigen split's five dates have five sizes.
     loader = DataLoader(dataset, batch_sampler=size_batches(dataset, batch_size))
-    sums = {name: 0.0 for name in (*DEPTH_METRICS, "depth_order")}
+    sums = {name: 0.0 for name in (*DEPTH_METRICS, "depth_order", "depth_relief")}
     count = 0
     errors: list[Tensor] = []
     with torch.no_grad():
@@ -153,10 +157,11 @@ def evaluate_predictor(
             )
             for name in DEPTH_METRICS:
                 sums[name] += float(per_image[name].sum())
-            order = depth_order(
-                pred, gt, valid=valid, min_depth=min_depth, max_depth=max_depth, crop=crop, per_image=True
-            )
-            sums["depth_order"] += float(order.sum())
+            for name, metric in (("depth_order", depth_order), ("depth_relief", depth_relief)):
+                per_image_values = metric(
+                    pred, gt, valid=valid, min_depth=min_depth, max_depth=max_depth, crop=crop, per_image=True
+                )
+                sums[name] += float(per_image_values.sum())
             count += gt.shape[0]
             if "normals" in batch:
                 normals = depth_to_normal(pred.clamp_min(min_depth), batch["intrinsics"], batch["image"])
@@ -218,6 +223,7 @@ def metrics_table(rows: dict[str, dict[str, float]]) -> str:
         "a2": "δ<1.25²",
         "a3": "δ<1.25³",
         "depth_order": "depth order ρ",
+        "depth_relief": "relief",
         "normal_mean": "normal mean°",
         "normal_median": "normal median°",
         "normal_within_11.25": "<11.25°",
