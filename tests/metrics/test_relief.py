@@ -31,7 +31,7 @@ def test_depth_relief_is_the_least_squares_slope_per_image():
         m = ((gt[i] > 1e-3) & (gt[i] < 80)).numpy()
         assert got[i].item() == pytest.approx(gain_by_numpy(pred[i].numpy()[m], gt[i].numpy()[m]), rel=1e-10)
     assert depth_relief(pred, gt).item() == pytest.approx(got.mean().item(), abs=1e-15)
-    assert got.min() > 0.5  # noise flattens a least-squares slope
+    assert got.min() > 0.5  # multiplicative noise: neither end
     assert got.max() < 0.999
 
 

@@ -20,7 +20,11 @@ inverse depth that :func:`~depthnormal.sfm.reversal.reverse_depth` makes. A dept
 relief is scaled about its median inverse depth :math:`m`,
 :math:`1/D_g = m + g\,(1/D - m)`, has :math:`g` times the relief gain of :math:`D`, and
 a scale of the prediction leaves :math:`r` unchanged. Inverse depth, because the warp
-sees parallax, which is proportional to it. A ground truth constant over an image's
+sees parallax, which is proportional to it. The slope measures the part of the
+prediction that follows the truth: variation that does not (noise, structure the truth
+lacks) leaves it unchanged on average but adds to Abs Rel, so read it beside the depth
+order; a map with :math:`r = 0.9` and :math:`\rho = 0.4` spreads its relief far wider
+than the truth does. A ground truth constant over an image's
 evaluated pixels has no relief; its :math:`r` is defined as 0.
 """
 
