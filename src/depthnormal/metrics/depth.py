@@ -159,3 +159,18 @@ def evaluated_pixels(
     if crop is not None:
         mask = mask & crop_mask(h, w, crop, prediction.device)
     return mask
+
+
+def evaluated_values(prediction: Tensor, ground_truth: Tensor, mask: Tensor) -> list[tuple[Tensor, Tensor]]:
+    """Per image, the 1-D predicted and true values where ``mask`` (of :func:`evaluated_pixels`) is set.
+
+    Raises:
+        ValueError: for an image without evaluated pixels.
+    """
+    values = []
+    for i in range(prediction.shape[0]):
+        m = mask[i]
+        if not bool(m.any()):
+            raise ValueError(f"ground_truth of image {i} has no valid pixel")
+        values.append((prediction[i][m], ground_truth[i][m]))
+    return values

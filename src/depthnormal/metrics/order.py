@@ -24,7 +24,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from depthnormal.metrics.depth import Crop, evaluated_pixels
+from depthnormal.metrics.depth import Crop, evaluated_pixels, evaluated_values
 
 __all__ = ["depth_order", "tied_ranks"]
 
@@ -99,11 +99,6 @@ def depth_order(
         0.0
     """
     mask = evaluated_pixels(prediction, ground_truth, valid, min_depth, max_depth, crop)
-    correlations = []
-    for i in range(prediction.shape[0]):
-        m = mask[i]
-        if not bool(m.any()):
-            raise ValueError(f"ground_truth of image {i} has no valid pixel")
-        correlations.append(_rank_correlation(prediction[i][m], ground_truth[i][m]))
-    per = torch.stack(correlations)
+    pairs = evaluated_values(prediction, ground_truth, mask)
+    per = torch.stack([_rank_correlation(p, g) for p, g in pairs])
     return per if per_image else per.mean()

@@ -34,7 +34,7 @@ import torch
 from torch import Tensor
 
 from depthnormal.metrics._median import even_median
-from depthnormal.metrics.depth import Crop, evaluated_pixels
+from depthnormal.metrics.depth import Crop, evaluated_pixels, evaluated_values
 
 __all__ = ["depth_relief"]
 
@@ -92,14 +92,9 @@ def depth_relief(
         (0.5, 0.0)
     """
     mask = evaluated_pixels(prediction, ground_truth, valid, min_depth, max_depth, crop)
-    gains = []
-    for i in range(prediction.shape[0]):
-        m = mask[i]
-        if not bool(m.any()):
-            raise ValueError(f"ground_truth of image {i} has no valid pixel")
-        p = prediction[i][m]
+    pairs = evaluated_values(prediction, ground_truth, mask)
+    for i, (p, _) in enumerate(pairs):
         if not bool((p > 0).all()):
             raise ValueError(f"prediction of image {i} must be positive where the ground truth is valid")
-        gains.append(_relief_gain(p, ground_truth[i][m]))
-    per = torch.stack(gains)
+    per = torch.stack([_relief_gain(p, g) for p, g in pairs])
     return per if per_image else per.mean()
