@@ -39,10 +39,14 @@ from depthnormal.metrics.depth import Crop, evaluated_pixels, evaluated_values
 __all__ = ["depth_relief"]
 
 
+def _centred_normalised_inverse(depth: Tensor) -> Tensor:
+    inverse = 1.0 / depth.double()
+    normalised = inverse / even_median(inverse)
+    return normalised - normalised.mean()
+
+
 def _relief_gain(prediction: Tensor, ground_truth: Tensor) -> Tensor:
-    u = (1.0 / prediction.double()) / even_median(1.0 / prediction.double())
-    v = (1.0 / ground_truth.double()) / even_median(1.0 / ground_truth.double())
-    u, v = u - u.mean(), v - v.mean()
+    u, v = _centred_normalised_inverse(prediction), _centred_normalised_inverse(ground_truth)
     variance = v.square().sum()
     # A constant ground truth has no relief: 0 rather than 0 / 0.
     return torch.where(variance > 0, (u * v).sum() / variance.clamp_min(1e-300), 0.0)
